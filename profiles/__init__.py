@@ -1,0 +1,1 @@
+"""Runway roughness: PSD models, track coherence, profile synthesis, I/O, estimation and fitting."""

@@ -1,0 +1,244 @@
+"""Aircraft parameter sets: TOML files loaded into validated frozen dataclasses.
+
+References
+----------
+SPEC.md sections 3-5 (Table 2 data, static loads, nonlinear gear laws).
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+G = 9.80665  # standard gravity [m/s^2]
+DATA_DIR = Path(__file__).parent / "data"
+MASS_CASES = ("taxi", "takeoff", "landing")
+GEARS = ("n", "r", "l")
+
+#: (TOML table, key) of every linear parameter, in dataclass field order
+_LINEAR_FIELDS = {
+    "Ip": "inertia", "Ir": "inertia",
+    "mn": "unsprung", "mr": "unsprung", "ml": "unsprung",
+    "a": "geometry", "b": "geometry", "d": "geometry", "e": "geometry", "xp": "geometry",
+    "Kn": "strut", "Kr": "strut", "Kl": "strut", "Cn": "strut", "Cr": "strut", "Cl": "strut",
+    "kn": "tyre", "kr": "tyre", "kl": "tyre", "cn": "tyre", "cr": "tyre", "cl": "tyre",
+}
+_GEAR_LAW_FIELDS = ("k1", "k2", "k3", "Cc", "Ce")
+
+
+class ParameterError(ValueError):
+    """A parameter file or value is invalid; the message names the file and the field."""
+
+
+def _number(value, where: str, field_name: str, allow_zero: bool = False, allow_negative: bool = False):
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ParameterError(f"{where}: field '{field_name}' must be a number, got {value!r}")
+    value = float(value)
+    if not math.isfinite(value):
+        raise ParameterError(f"{where}: field '{field_name}' must be finite, got {value!r}")
+    if not allow_negative and (value < 0 or (value == 0 and not allow_zero)):
+        need = "non-negative" if allow_zero else "positive"
+        raise ParameterError(f"{where}: field '{field_name}' must be {need}, got {value!r}")
+    return value
+
+
+@dataclass(frozen=True)
+class GearLaw:
+    """Nonlinear strut law of one gear (SPEC section 5), x measured from static equilibrium.
+
+    ``Fspring = W + k1 x + k2 x^2 + k3 x^3`` (>= 0), ``Fdamp = Cc u|u|`` (u >= 0) or ``Ce u|u|`` (u < 0).
+    k1 [N/m], k2 [N/m^2], k3 [N/m^3], Cc and Ce [N s^2/m^2].
+    """
+
+    k1: float
+    k2: float
+    k3: float
+    Cc: float
+    Ce: float
+
+
+@dataclass(frozen=True)
+class Aircraft:
+    """One aircraft parameter set at one mass case (SPEC section 4); SI units.
+
+    Gear order everywhere is nose, right main, left main (n, r, l).
+    """
+
+    name: str
+    mass_case: str
+    Ms: float
+    Ip: float
+    Ir: float
+    mn: float
+    mr: float
+    ml: float
+    a: float
+    b: float
+    d: float
+    e: float
+    xp: float
+    Kn: float
+    Kr: float
+    Kl: float
+    Cn: float
+    Cr: float
+    Cl: float
+    kn: float
+    kr: float
+    kl: float
+    cn: float
+    cr: float
+    cl: float
+    #: nonlinear laws per gear key "nose" and "main" (None when the file has none)
+    nonlinear: dict | None = field(default=None, compare=False)
+    #: nonlinear-law metadata (shape assumptions, calibration condition), carried into outputs
+    nonlinear_meta: dict | None = field(default=None, compare=False)
+    source: str = field(default="<memory>", compare=False)
+
+    def __post_init__(self):
+        where = self.source
+        for f in ("Ms", *_LINEAR_FIELDS):
+            object.__setattr__(self, f, _number(getattr(self, f), where, f))
+
+    def replace(self, **changes) -> "Aircraft":
+        """A copy with some parameters changed (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    # --- gear-ordered views (n, r, l) ---
+    @property
+    def unsprung_masses(self):
+        return (self.mn, self.mr, self.ml)
+
+    @property
+    def strut_stiffness(self):
+        return (self.Kn, self.Kr, self.Kl)
+
+    @property
+    def strut_damping(self):
+        return (self.Cn, self.Cr, self.Cl)
+
+    @property
+    def tyre_stiffness(self):
+        return (self.kn, self.kr, self.kl)
+
+    @property
+    def tyre_damping(self):
+        return (self.cn, self.cr, self.cl)
+
+    @property
+    def wheel_x(self):
+        """Longitudinal wheel positions relative to the CG, x forward [m]."""
+        return (self.d, -self.e, -self.e)
+
+    @property
+    def wheel_y(self):
+        """Lateral wheel positions (track offsets), y right [m]."""
+        return (0.0, self.b, -self.a)
+
+    def gear_law(self, gear: str) -> GearLaw:
+        """Nonlinear law of gear 'n', 'r' or 'l' (mains share the 'main' law)."""
+        if not self.nonlinear:
+            raise ParameterError(f"{self.source}: no [nonlinear] gear laws in this aircraft file")
+        return self.nonlinear["nose" if gear == "n" else "main"]
+
+    def as_dict(self) -> dict:
+        out = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+               if f.name not in ("nonlinear", "nonlinear_meta")}
+        if self.nonlinear:
+            out["nonlinear"] = {k: dataclasses.asdict(v) for k, v in self.nonlinear.items()}
+        if self.nonlinear_meta:
+            out["nonlinear_meta"] = dict(self.nonlinear_meta)
+        return out
+
+
+def static_loads(ac: Aircraft, lift: float = 0.0):
+    """Static wheel loads (Wn, Wr, Wl) [N] of the tripod, with a lift force at the CG [N].
+
+    SPEC section 3 (at rest, lift = 0) and section 9 (lift reduces the sprung weight).
+    """
+    w_s = ac.Ms * G - lift
+    total = ac.d + ac.e
+    wn = w_s * ac.e / total + ac.mn * G
+    wr = w_s * ac.d / total * ac.a / (ac.a + ac.b) + ac.mr * G
+    wl = w_s * ac.d / total * ac.b / (ac.a + ac.b) + ac.ml * G
+    return (wn, wr, wl)
+
+
+def static_strut_loads(ac: Aircraft, lift: float = 0.0):
+    """Static strut loads (wheel load minus unsprung weight) [N]."""
+    return tuple(w - m * G for w, m in zip(static_loads(ac, lift), ac.unsprung_masses))
+
+
+def builtin_aircraft() -> list[str]:
+    """Names of the aircraft files shipped with taxisim."""
+    return sorted(p.stem for p in DATA_DIR.glob("*.toml"))
+
+
+def resolve_aircraft_path(name_or_path: str | Path) -> Path:
+    p = Path(name_or_path)
+    if p.suffix == ".toml" or p.exists():
+        if not p.is_file():
+            raise ParameterError(f"{p}: aircraft file not found")
+        return p
+    builtin = DATA_DIR / f"{name_or_path}.toml"
+    if not builtin.is_file():
+        raise ParameterError(f"unknown aircraft {str(name_or_path)!r}; valid: {', '.join(builtin_aircraft())} "
+                             "or the path of a .toml file")
+    return builtin
+
+
+def load_aircraft(name_or_path: str | Path = "b737-800", mass_case: str = "taxi") -> Aircraft:
+    """Load an aircraft parameter file (a built-in name or a TOML path) at one mass case.
+
+    Raises
+    ------
+    ParameterError
+        Naming the file and the field for a missing, non-numeric, non-finite or non-positive value.
+    """
+    path = resolve_aircraft_path(name_or_path)
+    where = str(path)
+    try:
+        with open(path, "rb") as fh:
+            data = tomllib.load(fh)
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise ParameterError(f"{where}: cannot read aircraft file: {exc}") from None
+    if mass_case not in MASS_CASES:
+        raise ParameterError(f"unknown mass case {mass_case!r}; valid: {', '.join(MASS_CASES)}")
+
+    def get(table: str, key: str):
+        tab = data.get(table)
+        if not isinstance(tab, dict) or key not in tab:
+            raise ParameterError(f"{where}: missing field '{table}.{key}'")
+        return _number(tab[key], where, f"{table}.{key}")
+
+    values = {"Ms": get("mass_cases", mass_case)}
+    for key, table in _LINEAR_FIELDS.items():
+        values[key] = get(table, key)
+    nonlinear = None
+    meta = None
+    nl = data.get("nonlinear")
+    if nl is not None:
+        if not isinstance(nl, dict):
+            raise ParameterError(f"{where}: field 'nonlinear' must be a table")
+        nonlinear = {}
+        for gear in ("nose", "main"):
+            tab = nl.get(gear)
+            if not isinstance(tab, dict):
+                raise ParameterError(f"{where}: missing table 'nonlinear.{gear}'")
+            law = {}
+            for key in _GEAR_LAW_FIELDS:
+                if key not in tab:
+                    raise ParameterError(f"{where}: missing field 'nonlinear.{gear}.{key}'")
+                law[key] = _number(tab[key], where, f"nonlinear.{gear}.{key}",
+                                   allow_zero=key in ("k2", "k3"), allow_negative=key == "k2")
+            nonlinear[gear] = GearLaw(**law)
+        meta = {k: v for k, v in nl.items() if k not in ("nose", "main")}
+    return Aircraft(name=str(data.get("name", path.stem)), mass_case=mass_case, nonlinear=nonlinear,
+                    nonlinear_meta=meta, source=where, **values)
