@@ -107,7 +107,7 @@ class PEMResult:
         keys = MAIN_RESPONSES
         return {"rms": {k: float(self.rms[response_key(k)]) for k in keys},
                 "variance": {k: float(self.variance[response_key(k)]) for k in keys},
-                "peak_freq_hz": {k: float(self.peak_freq[response_key(k)]) for k in keys}}
+                "peak_freq_hz": {k: round(float(self.peak_freq[response_key(k)]), 9) for k in keys}}
 
 
 def input_csd(ac: Aircraft, roughness, freq, speed: float, coherence: str = "isotropic",

@@ -1,0 +1,63 @@
+import pytest
+
+from psd_reference.aircraft import G, ParameterError, load_aircraft, static_loads, static_strut_loads
+
+
+def test_b737_table2_values():
+    ac = load_aircraft("b737-800", "taxi")
+    assert (ac.Ms, ac.mn, ac.mr, ac.Kn, ac.Kr, ac.cn, ac.cr, ac.Ip, ac.Ir) == (
+        78472.0, 578.0, 1150.0, 58027.0, 996531.0, 131500.0, 4066.0, 3394953.0, 1866711.0)
+    assert ac.d + ac.e == pytest.approx(15.6) and ac.a + ac.b == pytest.approx(5.72)
+    assert load_aircraft("b737-800", "takeoff").Ms == 78245.0
+    assert load_aircraft("b737-800", "landing").Ms == 65317.0
+    assert ac.nonlinear["nose"].k1 > 0 and ac.nonlinear["main"].Ce == pytest.approx(2 * ac.nonlinear["main"].Cc)
+
+
+@pytest.mark.parametrize("case", ["taxi", "takeoff", "landing"])
+def test_static_loads_sum_to_weight(case):
+    ac = load_aircraft(mass_case=case)
+    assert sum(static_loads(ac)) == pytest.approx((ac.Ms + ac.mn + ac.mr + ac.ml) * G, rel=1e-14)
+    wn, wr, wl = static_loads(ac)
+    # moment balance about the CG of the sprung mass
+    assert (wn - ac.mn * G) * ac.d == pytest.approx(((wr - ac.mr * G) + (wl - ac.ml * G)) * ac.e, rel=1e-12)
+    lift = 1e5
+    assert sum(static_strut_loads(ac, lift)) == pytest.approx(ac.Ms * G - lift, rel=1e-14)
+
+
+def _write(tmp_path, replace_from, replace_to):
+    from psd_reference.aircraft import DATA_DIR
+    text = (DATA_DIR / "b737-800.toml").read_text()
+    assert replace_from in text
+    p = tmp_path / "bad.toml"
+    p.write_text(text.replace(replace_from, replace_to, 1))
+    return p
+
+
+@pytest.mark.parametrize("src,dst,match", [
+    ("Kn = 58027.0", "", r"bad\.toml: missing field 'strut\.Kn'"),
+    ("Kn = 58027.0", 'Kn = "stiff"', r"bad\.toml: field 'strut\.Kn' must be a number"),
+    ("Kn = 58027.0", "Kn = nan", r"bad\.toml: field 'strut\.Kn' must be finite"),
+    ("Kn = 58027.0", "Kn = inf", r"bad\.toml: field 'strut\.Kn' must be finite"),
+    ("Kn = 58027.0", "Kn = -5.0", r"bad\.toml: field 'strut\.Kn' must be positive"),
+    ("mn = 578.0", "mn = 0.0", r"bad\.toml: field 'unsprung\.mn' must be positive"),
+    ("taxi = 78472.0", "taxi = 0", r"bad\.toml: field 'mass_cases\.taxi' must be positive"),
+    ("Cc = ", "Cx = ", r"bad\.toml: missing field 'nonlinear\.nose\.Cc'"),
+])
+def test_bad_aircraft_files(tmp_path, src, dst, match):
+    with pytest.raises(ParameterError, match=match):
+        load_aircraft(_write(tmp_path, src, dst))
+
+
+def test_unknown_names(tmp_path):
+    with pytest.raises(ParameterError, match="unknown aircraft 'a380'; valid: b737-800"):
+        load_aircraft("a380")
+    with pytest.raises(ParameterError, match="not found"):
+        load_aircraft(tmp_path / "none.toml")
+    with pytest.raises(ParameterError, match="unknown mass case 'ferry'"):
+        load_aircraft("b737-800", "ferry")
+    p = tmp_path / "broken.toml"
+    p.write_text("name = [")
+    with pytest.raises(ParameterError, match="broken.toml: cannot read"):
+        load_aircraft(p)
+    with pytest.raises(ParameterError, match="field 'Ms' must be positive"):
+        load_aircraft().replace(Ms=-1.0)

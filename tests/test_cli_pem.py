@@ -1,0 +1,98 @@
+import csv
+import json
+
+import numpy as np
+import pytest
+
+from mbs.cli import main
+from psd_reference.aircraft import DATA_DIR
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_pem_defaults_write_outputs(tmp_path, capsys):
+    out = tmp_path / "pem"
+    code, stdout, _ = run(capsys, "pem", "--out", str(out))
+    assert code == 0 and "CGA" in stdout
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["speed_kmh"] == 100 and summary["pavement"] == "asphalt-china"
+    assert summary["coherence"] == "isotropic" and summary["mass_case"] == "taxi"
+    assert set(summary["rms"]) == set(summary["peak_freq_hz"]) == {"CGA", "PSA", "NGDLC", "MGDLC"}
+    with open(out / "psd.csv") as fh:
+        rows = [r for r in csv.reader(fh) if not r[0].startswith("#")]
+    assert rows[0][:5] == ["freq_hz", "CGA", "PSA", "NGDLC", "MGDLC_R"]
+    data = np.array(rows[1:], dtype=float)
+    assert data.shape[0] == 2991
+    # the summary's rms is the trapezoid integral of the written PSD
+    assert np.sqrt(np.trapezoid(data[:, 1], data[:, 0])) == pytest.approx(summary["rms"]["CGA"], rel=1e-8)
+    assert (out / "psd.png").stat().st_size > 10_000
+
+
+def test_pem_options(tmp_path, capsys):
+    out = tmp_path / "p"
+    code, _, _ = run(capsys, "pem", "--pavement", "cement-abroad", "--speed", "50", "--coherence", "full",
+                     "--mass", "landing", "--band", "0.5", "20", "--df", "0.05", "--out", str(out))
+    s = json.loads((out / "summary.json").read_text())
+    assert code == 0 and s["mass_case"] == "landing" and s["coherence"] == "full" and s["band_hz"] == [0.5, 20]
+
+
+@pytest.mark.parametrize("argv,match", [
+    (["--pavement", "gravel"], "unknown pavement preset 'gravel'; valid: asphalt-china, asphalt-abroad"),
+    (["--coherence", "some"], "unknown coherence model 'some'; valid: isotropic, full, independent"),
+    (["--mass", "ferry"], "unknown mass case 'ferry'; valid: taxi, takeoff, landing"),
+    (["--aircraft", "a380"], "unknown aircraft 'a380'; valid: b737-800"),
+    (["--speed", "0"], "--speed must be positive"),
+    (["--speed", "-20"], "--speed must be positive"),
+    (["--band", "30", "0.1"], "fmin < fmax"),
+    (["--band", "1", "1"], "fmin < fmax"),
+    (["--df", "0"], "df must be positive"),
+    (["--df", "-0.1"], "df must be positive"),
+])
+def test_pem_bad_input_exit_2_and_writes_nothing(tmp_path, capsys, argv, match):
+    out = tmp_path / "never"
+    code, stdout, err = run(capsys, "pem", *argv, "--out", str(out))
+    assert code == 2 and match in err and "Traceback" not in err and len(err.strip().splitlines()) == 1
+    assert not out.exists() and list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("src,dst,field", [
+    ("Cn = 131500.0", "", "strut.Cn"), ("kr = 2812900.0", 'kr = "x"', "tyre.kr"),
+    ("Ip = 3394953.0", "Ip = nan", "inertia.Ip"), ("d = 14.6", "d = -14.6", "geometry.d"),
+])
+def test_pem_bad_aircraft_file(tmp_path, capsys, src, dst, field):
+    p = tmp_path / "ac.toml"
+    p.write_text((DATA_DIR / "b737-800.toml").read_text().replace(src, dst, 1))
+    code, _, err = run(capsys, "pem", "--aircraft", str(p), "--out", str(tmp_path / "o"))
+    assert code == 2 and str(p) in err and f"'{field}'" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_argparse_errors_exit_2(capsys):
+    with pytest.raises(SystemExit) as exc:
+        main(["pem", "--speed", "fast"])
+    assert exc.value.code == 2
+    with pytest.raises(SystemExit) as exc:
+        main(["nosuchcommand"])
+    assert exc.value.code == 2
+
+
+def test_failed_run_keeps_previous_output(tmp_path, capsys):
+    out = tmp_path / "pem"
+    assert run(capsys, "pem", "--out", str(out))[0] == 0
+    before = (out / "summary.json").read_text()
+    assert run(capsys, "pem", "--speed", "-1", "--out", str(out))[0] == 2
+    assert (out / "summary.json").read_text() == before
+
+
+def test_calibrate_prints_and_writes(tmp_path, capsys):
+    target = tmp_path / "cal.toml"
+    code, stdout, _ = run(capsys, "calibrate", "--write", str(target))
+    assert code == 0 and "largest relative difference from the file's laws" in stdout
+    diff = float(stdout.split("file's laws: ")[1].split()[0])
+    assert diff < 1e-9
+    from psd_reference.aircraft import load_aircraft
+    assert load_aircraft(target).nonlinear == load_aircraft().nonlinear
