@@ -1,0 +1,537 @@
+"""The Profile object, its CSV/NPZ files, and readers for measured profiles.
+
+A :class:`Profile` holds wheel-track elevations on a uniform longitudinal grid. It is written by
+:func:`save_profile` as CSV (a ``# taxisim profile`` header with the metadata as JSON) or NPZ and read back
+by :func:`load_profile` with identical arrays and metadata. Measured profiles are read from delimited text
+(:func:`read_delimited`) or the UMTRI ERD text format (:func:`read_erd`); :func:`read_profile` picks the
+reader from the file's content.
+
+Errors in a file raise :class:`ProfileFormatError` (a ``ValueError``) naming the file, the line, the field
+and what was expected. Suspicious but readable input gives a warning (:class:`ProfileWarning`).
+
+References
+----------
+SPEC.md section 6 (tracks y = 0, +b, -a), section 11 (profiles for time-domain runs).
+UMTRI, "The ERD file format", Engineering Research Division, University of Michigan Transportation
+Research Institute.
+"""
+from __future__ import annotations
+
+import json
+import math
+import re
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+FORMAT_TAG = "taxisim profile v1"
+
+#: length units accepted for distance and elevation, in metres
+UNITS_M = {"m": 1.0, "mm": 1e-3, "ft": 0.3048, "in": 0.0254}
+_UNIT_ALIASES = {"m": "m", "meter": "m", "meters": "m", "metre": "m", "metres": "m",
+                 "mm": "mm", "millimeter": "mm", "millimeters": "mm", "millimetre": "mm",
+                 "ft": "ft", "feet": "ft", "foot": "ft",
+                 "in": "in", "inch": "in", "inches": "in"}
+
+#: plausible range of the detrended standard deviation of a runway/road profile [m]
+PLAUSIBLE_STD_M = (1e-5, 0.5)
+
+_MISSING = {"", "nan", "na", "n/a", "null", "none", "-"}
+_COMMENT_PREFIXES = ("#", "%", "//")
+
+
+class ProfileFormatError(ValueError):
+    """A profile file or array that cannot be used: the message names file, line, field and expectation."""
+
+
+class ProfileLengthError(ValueError):
+    """A profile too short (or too coarse) for the requested segment or band; names the required length."""
+
+
+class ProfileWarning(UserWarning):
+    """Readable but suspicious input (likely wrong unit, resampled or filled stations)."""
+
+
+def _jsonable(obj):
+    """Provenance normalised to JSON types, so that a saved and reloaded profile compares equal."""
+    def default(o):
+        if isinstance(o, np.ndarray):
+            return o.tolist()
+        if isinstance(o, np.generic):
+            return o.item()
+        if isinstance(o, (set, frozenset)):
+            return sorted(o)
+        return str(o)
+    return json.loads(json.dumps(obj, default=default, allow_nan=True))
+
+
+def _frozen_array(a, ndim=None):
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True, eq=False)
+class Profile:
+    """Elevations of one or more wheel tracks on a uniform grid.
+
+    Parameters
+    ----------
+    x : array_like, shape (nx,)
+        Longitudinal stations [m], uniformly spaced, increasing.
+    tracks : array_like, shape (ntracks, nx)
+        Elevation of each track [m] (a 1-D array is one track).
+    y_offsets : array_like, shape (ntracks,)
+        Lateral offset of each track, y to the right [m] (SPEC section 1).
+    provenance : dict
+        Where the profile came from: model, parameters, seed, band, amplitudes, source file, processing
+        steps. Stored as JSON types.
+
+    Notes
+    -----
+    Arrays are stored read-only; processing functions return new profiles.
+    """
+
+    x: np.ndarray
+    tracks: np.ndarray
+    y_offsets: np.ndarray
+    provenance: dict = field(default_factory=dict)
+
+    def __post_init__(self):
+        x = _frozen_array(self.x)
+        tracks = np.array(self.tracks, dtype=float)
+        if tracks.ndim == 1:
+            tracks = tracks[None, :]
+        tracks.setflags(write=False)
+        y = _frozen_array(np.atleast_1d(self.y_offsets))
+        if x.ndim != 1 or x.size < 2:
+            raise ProfileFormatError(f"profile: x must be a 1-D array of at least 2 stations, got shape {x.shape}")
+        if tracks.ndim != 2 or tracks.shape[1] != x.size:
+            raise ProfileFormatError(f"profile: tracks must have shape (ntracks, {x.size}), got {tracks.shape}")
+        if y.shape != (tracks.shape[0],):
+            raise ProfileFormatError(f"profile: {tracks.shape[0]} tracks need {tracks.shape[0]} y offsets, "
+                                     f"got {y.size}")
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(tracks)) and np.all(np.isfinite(y))):
+            raise ProfileFormatError("profile: x, tracks and y offsets must be finite")
+        dxs = np.diff(x)
+        dx = (x[-1] - x[0]) / (x.size - 1)
+        if dx <= 0 or np.max(np.abs(dxs - dx)) > 1e-6 * dx:
+            raise ProfileFormatError("profile: stations x must be uniformly spaced and increasing "
+                                     "(resample measured profiles first)")
+        object.__setattr__(self, "x", x)
+        object.__setattr__(self, "tracks", tracks)
+        object.__setattr__(self, "y_offsets", y)
+        object.__setattr__(self, "provenance", _jsonable(dict(self.provenance)))
+
+    @property
+    def dx(self) -> float:
+        """Station spacing [m]."""
+        return float((self.x[-1] - self.x[0]) / (self.x.size - 1))
+
+    @property
+    def length(self) -> float:
+        """Length covered by the stations, x[-1] - x[0] [m]."""
+        return float(self.x[-1] - self.x[0])
+
+    @property
+    def ntracks(self) -> int:
+        return int(self.tracks.shape[0])
+
+    def replace(self, tracks=None, provenance_step: dict | None = None, **kwargs) -> "Profile":
+        """A new profile with other tracks (same grid), appending a processing step to the provenance."""
+        prov = dict(self.provenance)
+        if provenance_step is not None:
+            prov["processing"] = list(prov.get("processing", [])) + [provenance_step]
+        return Profile(x=kwargs.get("x", self.x), tracks=self.tracks if tracks is None else tracks,
+                       y_offsets=kwargs.get("y_offsets", self.y_offsets), provenance=prov)
+
+
+# ---------------------------------------------------------------------------------------------------------
+# taxisim's own files
+# ---------------------------------------------------------------------------------------------------------
+
+def _track_names(n):
+    return [f"track{j}_m" for j in range(n)]
+
+
+def save_profile(profile: Profile, path) -> Path:
+    """Write a profile as CSV (``.csv``) or NPZ (``.npz``); full float64 precision.
+
+    The CSV starts with comment lines ``# taxisim profile v1``, ``# y_offsets_m: [...]`` and
+    ``# provenance: {...}`` (JSON), then the column header ``x_m,track0_m,...``.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    if suffix == ".npz":
+        with open(path, "wb") as fh:
+            np.savez(fh, x=np.asarray(profile.x), tracks=np.asarray(profile.tracks),
+                     y_offsets=np.asarray(profile.y_offsets),
+                     provenance=np.array(json.dumps(profile.provenance)), format=np.array(FORMAT_TAG))
+    elif suffix == ".csv":
+        header = [f"# {FORMAT_TAG}",
+                  f"# y_offsets_m: {json.dumps(profile.y_offsets.tolist())}",
+                  f"# provenance: {json.dumps(profile.provenance)}",
+                  ",".join(["x_m"] + _track_names(profile.ntracks))]
+        data = np.column_stack([profile.x, profile.tracks.T])
+        with open(path, "w", newline="") as fh:
+            fh.write("\n".join(header) + "\n")
+            np.savetxt(fh, data, delimiter=",", fmt="%.17g")
+    else:
+        raise ProfileFormatError(f"{path}: unknown profile file type {suffix!r}; expected .csv or .npz")
+    return path
+
+
+def load_profile(path) -> Profile:
+    """Read a profile written by :func:`save_profile` (CSV or NPZ)."""
+    path = Path(path)
+    if path.suffix.lower() == ".npz":
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                return Profile(x=z["x"], tracks=z["tracks"], y_offsets=z["y_offsets"],
+                               provenance=json.loads(str(z["provenance"])))
+        except (OSError, KeyError, ValueError) as exc:
+            if isinstance(exc, ProfileFormatError):
+                raise
+            raise ProfileFormatError(f"{path}: not a taxisim profile NPZ file ({exc})") from None
+    lines = _read_lines(path)
+    if not lines or lines[0].strip() != f"# {FORMAT_TAG}":
+        raise ProfileFormatError(f"{path}, line 1: expected '# {FORMAT_TAG}' (a file written by taxisim)")
+    meta = {}
+    start = None
+    for i, line in enumerate(lines[1:], start=2):
+        if line.startswith("# "):
+            key, _, value = line[2:].partition(": ")
+            try:
+                meta[key] = json.loads(value)
+            except json.JSONDecodeError:
+                raise ProfileFormatError(f"{path}, line {i}: field {key!r}: expected JSON, got {value[:40]!r}") \
+                    from None
+        else:
+            start = i
+            break
+    if start is None or "y_offsets_m" not in meta:
+        raise ProfileFormatError(f"{path}: missing 'y_offsets_m' metadata or column header")
+    ncol = 1 + len(meta["y_offsets_m"])
+    rows = []
+    for i, line in enumerate(lines[start:], start=start + 1):
+        if not line.strip():
+            continue
+        fields = line.split(",")
+        if len(fields) != ncol:
+            raise ProfileFormatError(f"{path}, line {i}: expected {ncol} columns, found {len(fields)}")
+        try:
+            rows.append([float(f) for f in fields])
+        except ValueError:
+            raise ProfileFormatError(f"{path}, line {i}: expected numbers, got {line.strip()[:60]!r}") from None
+    data = np.array(rows, dtype=float).reshape(-1, ncol)
+    return Profile(x=data[:, 0], tracks=data[:, 1:].T, y_offsets=meta["y_offsets_m"],
+                   provenance=meta.get("provenance", {}))
+
+
+# ---------------------------------------------------------------------------------------------------------
+# measured profiles
+# ---------------------------------------------------------------------------------------------------------
+
+def normalise_unit(unit: str, what: str = "unit") -> str:
+    """Canonical unit name ('m', 'mm', 'ft', 'in') or a ProfileFormatError listing the valid names."""
+    key = str(unit).strip().lower().strip("[]()")
+    if key not in _UNIT_ALIASES:
+        raise ProfileFormatError(f"unknown {what} {unit!r}; valid: {', '.join(UNITS_M)}")
+    return _UNIT_ALIASES[key]
+
+
+def _read_lines(path) -> list[str]:
+    path = Path(path)
+    try:
+        raw = path.read_bytes()
+    except OSError as exc:
+        raise ProfileFormatError(f"{path}: cannot read file ({exc.strerror or exc})") from None
+    try:
+        text = raw.decode("utf-8-sig")
+    except UnicodeDecodeError:
+        if b"\x00" in raw[:4096]:
+            raise ProfileFormatError(f"{path}: binary file; expected a text profile") from None
+        text = raw.decode("latin-1")
+    return text.splitlines()
+
+
+def _is_comment(line: str) -> bool:
+    s = line.lstrip()
+    return s.startswith(_COMMENT_PREFIXES)
+
+
+def _detect_delimiter(line: str) -> str | None:
+    for d in (",", "\t", ";"):
+        if d in line:
+            return d
+    return None  # whitespace
+
+
+def _split(line: str, delimiter: str | None) -> list[str]:
+    if delimiter is None:
+        return line.split()
+    return [f.strip() for f in line.split(delimiter)]
+
+
+def _parse_number(token: str):
+    """float, or None for a missing value; raises ValueError for text."""
+    t = token.strip()
+    if t.lower() in _MISSING:
+        return None
+    v = float(t)
+    return None if math.isnan(v) else v
+
+
+def check_elevation_unit(tracks_m, unit: str, source: str = "profile") -> str | None:
+    """Warn when the detrended standard deviation suggests the elevations are in another unit.
+
+    Returns the likely unit (or None). The plausible range of a road or runway profile's detrended
+    standard deviation is ``PLAUSIBLE_STD_M`` (10 um to 0.5 m).
+    """
+    t = np.atleast_2d(np.asarray(tracks_m, dtype=float))
+    if t.shape[1] < 3:
+        return None
+    s = np.arange(t.shape[1], dtype=float)
+    A = np.column_stack([np.ones_like(s), s])
+    coef, *_ = np.linalg.lstsq(A, t.T, rcond=None)
+    std = float(np.max(np.std(t.T - A @ coef, axis=0)))
+    lo, hi = PLAUSIBLE_STD_M
+    if lo <= std <= hi or std == 0.0:
+        return None
+    raw = std / UNITS_M[unit]
+    candidates = [u for u in UNITS_M if u != unit and lo <= raw * UNITS_M[u] <= hi]
+    if not candidates:
+        return None
+    likely = min(candidates, key=lambda u: abs(math.log10(raw * UNITS_M[u] / 5e-3)))
+    warnings.warn(f"{source}: elevations look like {likely}, not {unit}: detrended standard deviation "
+                  f"{std:.3g} m when read as {unit} (plausible {lo:g}-{hi:g} m); "
+                  f"give the elevation unit (--units / --elevation-units {likely})", ProfileWarning,
+                  stacklevel=3)
+    return likely
+
+
+def _finish_measured(path, x, values, lines, names, distance_unit, elevation_unit, fill, y_offsets, fmt,
+                     extra=None) -> Profile:
+    """Common checks of measured stations and elevations; resample and fill as requested."""
+    path = str(path)
+    x = np.asarray(x, dtype=float) * UNITS_M[distance_unit]
+    values = np.asarray(values, dtype=float) * UNITS_M[elevation_unit]  # (nx, ntracks), NaN = missing
+    lines = np.asarray(lines)
+    if x.size < 2:
+        raise ProfileFormatError(f"{path}: expected at least 2 data lines, found {x.size}")
+    bad = np.nonzero(np.diff(x) <= 0)[0]
+    if bad.size:
+        pairs = ", ".join(f"lines {lines[i]} and {lines[i + 1]} (x = {x[i]:g}, {x[i + 1]:g} m)" for i in bad[:5])
+        more = f" and {bad.size - 5} more" if bad.size > 5 else ""
+        raise ProfileFormatError(f"{path}: distance must increase strictly; non-increasing or duplicate "
+                                 f"stations at {pairs}{more}")
+    info = dict(extra or {})
+    missing = ~np.isfinite(values)
+    if missing.any():
+        rows = np.nonzero(missing.any(axis=1))[0]
+        where = ", ".join(str(lines[i]) for i in rows[:10]) + (" ..." if rows.size > 10 else "")
+        if fill != "interpolate":
+            raise ProfileFormatError(f"{path}: {int(missing.sum())} missing elevation values (lines {where}); "
+                                     f"expected numbers, or fill them with --fill interpolate")
+        for j in range(values.shape[1]):
+            ok = ~missing[:, j]
+            if ok.sum() < 2:
+                raise ProfileFormatError(f"{path}: column {names[j]!r} has fewer than 2 values")
+            values[~ok, j] = np.interp(x[~ok], x[ok], values[ok, j])
+        info["filled"] = {"count": int(missing.sum()), "x_m": x[rows].tolist(), "lines": lines[rows].tolist(),
+                          "method": "linear interpolation (nearest value beyond the ends)"}
+        warnings.warn(f"{path}: filled {int(missing.sum())} missing elevation values by linear interpolation "
+                      f"at x = {', '.join(f'{v:g}' for v in x[rows][:10])} m (lines {where})", ProfileWarning,
+                      stacklevel=3)
+    elif fill not in (None, "none", "interpolate"):
+        raise ProfileFormatError(f"unknown fill method {fill!r}; valid: interpolate")
+    steps = np.diff(x)
+    dx = float(np.median(steps))
+    if np.max(np.abs(steps - dx)) > 1e-3 * dx:
+        from scipy.interpolate import CubicSpline
+        nx = int(math.floor((x[-1] - x[0]) / dx + 1e-9)) + 1
+        xu = x[0] + dx * np.arange(nx)
+        values = CubicSpline(x, values, axis=0)(xu)
+        info["resampled"] = {"method": "cubic spline", "dx_m": dx, "spacing_min_m": float(steps.min()),
+                             "spacing_max_m": float(steps.max())}
+        warnings.warn(f"{path}: stations are not uniformly spaced ({steps.min():g}-{steps.max():g} m); "
+                      f"resampled to a uniform {dx:g} m grid by cubic interpolation", ProfileWarning, stacklevel=3)
+        x = xu
+    else:
+        x = x[0] + dx * np.arange(x.size)  # snap printing round-off onto the uniform grid
+    check_elevation_unit(values.T, elevation_unit, path)
+    ntr = values.shape[1]
+    if y_offsets is None:
+        y_offsets = [0.0] * ntr
+    y_offsets = list(np.atleast_1d(np.asarray(y_offsets, dtype=float)))
+    if len(y_offsets) != ntr:
+        raise ProfileFormatError(f"{path}: {ntr} elevation columns but {len(y_offsets)} track offsets given")
+    prov = {"source": path, "format": fmt, "columns": list(names), "distance_unit": distance_unit,
+            "elevation_unit": elevation_unit, **info}
+    return Profile(x=x, tracks=values.T, y_offsets=y_offsets, provenance=prov)
+
+
+def read_delimited(path, distance_unit: str = "m", elevation_unit: str = "m", fill: str | None = None,
+                   y_offsets=None, delimiter: str | None = None) -> Profile:
+    """Read a measured profile from delimited text: distance, then one elevation column per track.
+
+    Comment lines (starting with ``#``, ``%`` or ``//``) and blank lines are skipped. The delimiter (comma,
+    tab, semicolon or whitespace) is detected from the first data line unless given; a first non-comment
+    line with non-numeric fields is the column header. Missing values (empty, ``nan``, ``NA``) are an
+    error unless ``fill="interpolate"``. Non-uniform stations are resampled (cubic) with a warning.
+
+    Parameters
+    ----------
+    path : path-like
+    distance_unit, elevation_unit : {"m", "mm", "ft", "in"}
+        Units of the distance column and of the elevation columns.
+    fill : None or "interpolate"
+    y_offsets : sequence of float, optional
+        Lateral offsets [m] of the elevation columns (default 0 for each).
+    delimiter : str, optional
+
+    Raises
+    ------
+    ProfileFormatError
+        Unreadable file, wrong column count, text in a numeric column, missing values, non-increasing or
+        duplicate stations (with the line numbers).
+    """
+    distance_unit = normalise_unit(distance_unit, "distance unit")
+    elevation_unit = normalise_unit(elevation_unit, "elevation unit")
+    lines = _read_lines(path)
+    names = None
+    ncol = None
+    rows, linenos = [], []
+    for i, line in enumerate(lines, start=1):
+        if not line.strip() or _is_comment(line):
+            continue
+        if delimiter is None and ncol is None:
+            delimiter = _detect_delimiter(line)
+        fields = _split(line, delimiter)
+        if ncol is None:
+            ncol = len(fields)
+            if ncol < 2:
+                raise ProfileFormatError(f"{path}, line {i}: expected at least 2 columns (distance, then one "
+                                         f"elevation per track), found {ncol}")
+            try:
+                [_parse_number(f) for f in fields]
+            except ValueError:
+                names = fields
+                continue
+            names = ["distance"] + [f"elevation{j}" for j in range(1, ncol)]
+        if len(fields) != ncol:
+            raise ProfileFormatError(f"{path}, line {i}: expected {ncol} columns (distance, then one elevation "
+                                     f"per track), found {len(fields)}")
+        row = []
+        for k, f in enumerate(fields):
+            try:
+                v = _parse_number(f)
+            except ValueError:
+                raise ProfileFormatError(f"{path}, line {i}, column {k + 1} ({names[k]!r}): expected a number, "
+                                         f"got {f!r}") from None
+            if v is None and k == 0:
+                raise ProfileFormatError(f"{path}, line {i}, column 1 ({names[0]!r}): expected a distance, "
+                                         f"got a missing value")
+            row.append(np.nan if v is None else v)
+        rows.append(row)
+        linenos.append(i)
+    if ncol is None or not rows:
+        raise ProfileFormatError(f"{path}: no data lines; expected columns of distance and elevation")
+    data = np.array(rows, dtype=float)
+    return _finish_measured(path, data[:, 0], data[:, 1:], linenos, names[1:], distance_unit, elevation_unit,
+                            fill, y_offsets, "delimited")
+
+
+def read_erd(path, distance_unit: str | None = None, elevation_unit: str | None = None,
+             fill: str | None = None, y_offsets=None) -> Profile:
+    """Read a profile in the UMTRI ERD text format (one channel per track, evenly spaced).
+
+    Header: line 1 ``ERDFILEV2.00``; line 2 seven comma-separated numbers of which taxisim uses the
+    number of channels (1st), the number of samples per channel (2nd), the station increment (6th) and
+    the first station (7th; -1 or missing is read as 0); keyword lines (``TITLE``, ``UNITSNAM``/``UNITS``,
+    ``XUNITS``, ``SCALFACT``, ``SHORTNAM``/``LABELS``); ``END``. The data section follows as text, one scan
+    (all channels) after another. Units come from ``XUNITS``/``UNITSNAM`` unless given. Binary ERD data
+    (a separate .bin file) is not supported.
+    """
+    lines = _read_lines(path)
+    if not lines or not lines[0].strip().upper().startswith("ERDFILE"):
+        raise ProfileFormatError(f"{path}, line 1: expected 'ERDFILEV2.00' (an ERD file)")
+    if len(lines) < 3:
+        raise ProfileFormatError(f"{path}: truncated ERD header; expected line 2 with 7 numbers and END")
+    fields = [f.strip() for f in lines[1].split(",") if f.strip()]
+    try:
+        nums = [float(f) for f in fields]
+    except ValueError:
+        raise ProfileFormatError(f"{path}, line 2: expected comma-separated numbers (NCHAN, NSAMP, ..., DX, X0), "
+                                 f"got {lines[1].strip()[:60]!r}") from None
+    if len(nums) < 6:
+        raise ProfileFormatError(f"{path}, line 2: expected 7 numbers (NCHAN, NSAMP, ..., DX, X0), found {len(nums)}")
+    nchan, nsamp, dx = int(nums[0]), int(nums[1]), nums[5]
+    x0 = nums[6] if len(nums) > 6 and nums[6] >= 0 else 0.0
+    if nchan < 1 or nsamp < 2 or not (dx > 0):
+        raise ProfileFormatError(f"{path}, line 2: expected NCHAN >= 1, NSAMP >= 2 and DX > 0, got "
+                                 f"{nchan}, {nsamp}, {dx:g}")
+    keys = {}
+    end = None
+    for i, line in enumerate(lines[2:], start=3):
+        s = line.strip()
+        if s.upper() == "END":
+            end = i
+            break
+        if s:
+            m = re.match(r"([A-Za-z]+)\s*(.*)", s)
+            if m:
+                keys[m.group(1).upper()] = m.group(2).split()
+    if end is None:
+        raise ProfileFormatError(f"{path}: no END line; expected the ERD header to end with END")
+    units = keys.get("UNITSNAM") or keys.get("UNITS")
+    if elevation_unit is None:
+        elevation_unit = units[0] if units else "m"
+    if distance_unit is None:
+        distance_unit = keys["XUNITS"][0] if keys.get("XUNITS") else "m"
+    distance_unit = normalise_unit(distance_unit, "distance unit")
+    elevation_unit = normalise_unit(elevation_unit, "elevation unit")
+    values, owner = [], []
+    for i, line in enumerate(lines[end:], start=end + 1):
+        for tok in line.replace(",", " ").split():
+            try:
+                v = _parse_number(tok)
+            except ValueError:
+                raise ProfileFormatError(f"{path}, line {i}: expected a number in the ERD data section, "
+                                         f"got {tok!r}") from None
+            values.append(np.nan if v is None else v)
+            owner.append(i)
+    if not values and Path(str(path) + ".bin").exists():
+        raise ProfileFormatError(f"{path}: binary ERD data (.bin) is not supported; expected text data after END")
+    if len(values) != nchan * nsamp:
+        raise ProfileFormatError(f"{path}: expected {nchan} x {nsamp} = {nchan * nsamp} values after END "
+                                 f"(line {end}), found {len(values)}")
+    data = np.array(values).reshape(nsamp, nchan)
+    scale = keys.get("SCALFACT")
+    if scale:
+        try:
+            data = data * np.array([float(s) for s in scale[:nchan]])
+        except ValueError:
+            raise ProfileFormatError(f"{path}: SCALFACT: expected {nchan} numbers, got {scale}") from None
+    names = keys.get("SHORTNAM") or keys.get("LABELS") or [f"channel{j + 1}" for j in range(nchan)]
+    x = x0 + dx * np.arange(nsamp)
+    scan_lines = np.array(owner)[::nchan]
+    return _finish_measured(path, x, data, scan_lines, names[:nchan], distance_unit, elevation_unit, fill,
+                            y_offsets, "erd", extra={"title": " ".join(keys.get("TITLE", []))})
+
+
+def read_profile(path, distance_unit: str | None = None, elevation_unit: str | None = None,
+                 fill: str | None = None, y_offsets=None) -> Profile:
+    """Read any supported profile file: taxisim CSV/NPZ, UMTRI ERD or delimited text (by content)."""
+    path = Path(path)
+    if path.suffix.lower() == ".npz":
+        return load_profile(path)
+    lines = _read_lines(path)
+    first = lines[0].strip() if lines else ""
+    if first == f"# {FORMAT_TAG}":
+        return load_profile(path)
+    if first.upper().startswith("ERDFILE"):
+        return read_erd(path, distance_unit, elevation_unit, fill, y_offsets)
+    return read_delimited(path, distance_unit or "m", elevation_unit or "m", fill, y_offsets)
