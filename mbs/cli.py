@@ -13,6 +13,7 @@ from .cli_common import RunFailure, UsageError
 #: modules providing ``register(subparsers)``; each sets ``func(args) -> int`` on its parser
 SUBCOMMAND_MODULES = (
     "mbs.cli_pem",
+    "mbs.cli_profile",
 )
 
 

@@ -174,10 +174,11 @@ def save_profile(profile: Profile, path) -> Path:
                   f"# y_offsets_m: {json.dumps(profile.y_offsets.tolist())}",
                   f"# provenance: {json.dumps(profile.provenance)}",
                   ",".join(["x_m"] + _track_names(profile.ntracks))]
-        data = np.column_stack([profile.x, profile.tracks.T])
+        data = np.column_stack([profile.x, profile.tracks.T]).tolist()
         with open(path, "w", newline="") as fh:
             fh.write("\n".join(header) + "\n")
-            np.savetxt(fh, data, delimiter=",", fmt="%.17g")
+            # repr: the shortest text that reads back as the same float64
+            fh.write("\n".join(",".join(map(repr, row)) for row in data) + "\n")
     else:
         raise ProfileFormatError(f"{path}: unknown profile file type {suffix!r}; expected .csv or .npz")
     return path

@@ -1,0 +1,232 @@
+"""``taxisim profile synth|psd|fit``: synthesise track profiles, estimate and fit roughness PSDs."""
+from __future__ import annotations
+
+import contextlib
+import math
+import os
+import sys
+import tempfile
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+from profiles.coherence import COHERENCE_KINDS
+from profiles.estimation import band_average, check_band, welch_psd
+from profiles.fitting import FIT_MODELS, fit_psd
+from profiles.preprocess import despike, detrend, highpass
+from profiles.profile_io import UNITS_M, read_profile, save_profile
+from profiles.psd_models import DEFAULT_PRESET, get_preset, preset_names
+from profiles.synthesis import AMPLITUDE_KINDS, DEFAULT_BAND, DEFAULT_DX, DEFAULT_TAPER, synthesize
+
+from .cli_common import UsageError, atomic_output, choice, write_csv, write_json
+
+
+@contextlib.contextmanager
+def _library_errors():
+    """Turn library ValueErrors into one-line usage errors; print library warnings to stderr."""
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        try:
+            yield
+        except (ValueError, KeyError) as exc:
+            msg = exc.args[0] if isinstance(exc, KeyError) and exc.args else str(exc)
+            raise UsageError(str(msg)) from None
+        finally:
+            for w in caught:
+                print(f"taxisim: warning: {w.message}", file=sys.stderr)
+
+
+def _tracks(text: str):
+    try:
+        values = [float(v) for v in text.split(",") if v.strip()]
+    except ValueError:
+        raise UsageError(f"--tracks: expected comma-separated lateral offsets [m], got {text!r}") from None
+    if not values or not all(math.isfinite(v) for v in values):
+        raise UsageError(f"--tracks: expected comma-separated lateral offsets [m], got {text!r}")
+    return values
+
+
+def _default_tracks(aircraft: str):
+    from psd_reference.aircraft import ParameterError, load_aircraft
+    try:
+        return list(load_aircraft(aircraft).wheel_y)
+    except ParameterError as exc:
+        raise UsageError(str(exc)) from None
+
+
+def _add_input_options(p):
+    p.add_argument("file", help="profile file: taxisim CSV/NPZ, UMTRI ERD, or delimited text "
+                                "(distance, then one elevation column per track)")
+    p.add_argument("--units", choices=list(UNITS_M), help="unit of both distance and elevation (default m; "
+                                                           "ERD: from its header)")
+    p.add_argument("--distance-units", choices=list(UNITS_M), help="unit of the distance column")
+    p.add_argument("--elevation-units", choices=list(UNITS_M), help="unit of the elevation columns")
+    p.add_argument("--fill", choices=["interpolate"], help="fill missing elevations by interpolation")
+    p.add_argument("--highpass", type=float, metavar="WAVELENGTH",
+                   help="zero-phase Butterworth high-pass cutoff wavelength [m] (after the linear detrend)")
+    p.add_argument("--despike", action="store_true", help="replace isolated spikes by interpolation")
+    p.add_argument("--segment", type=float, metavar="M", help="Welch segment length [m] (default: profile/8, "
+                                                               "longer if the band needs it)")
+    p.add_argument("--confidence", type=float, default=0.95, help="confidence level of the chi-square band")
+
+
+def register(sub):
+    prof = sub.add_parser("profile", help="synthesise track profiles; estimate and fit roughness PSDs",
+                          description="Runway profiles: synthesis, PSD estimation, model fitting.")
+    psub = prof.add_subparsers(dest="profile_command", metavar="ACTION", parser_class=type(prof))
+    psub.required = True
+
+    s = psub.add_parser("synth", help="synthesise correlated wheel-track profiles",
+                        description="Correlated tracks by the spectral representation (SPEC section 6, 11).")
+    s.add_argument("--pavement", default=DEFAULT_PRESET,
+                   help=f"roughness preset (default {DEFAULT_PRESET}): {', '.join(preset_names())}")
+    s.add_argument("--length", type=float, default=3000.0, help="profile length [m] (default 3000)")
+    s.add_argument("--dx", type=float, default=DEFAULT_DX, help=f"station spacing [m] (default {DEFAULT_DX:g})")
+    s.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    s.add_argument("--tracks", type=str, default=None, metavar="Y1,Y2,...",
+                   help="lateral track offsets [m] (default: the aircraft's wheels y = 0, +b, -a)")
+    s.add_argument("--aircraft", default="b737-800", help="aircraft for the default tracks (default b737-800)")
+    s.add_argument("--band", nargs=2, type=float, default=DEFAULT_BAND, metavar=("NMIN", "NMAX"),
+                   help="spatial band [cycles/m] (default 0.01 10)")
+    s.add_argument("--amplitudes", default="random-phase", help="random-phase (default) or gaussian")
+    s.add_argument("--coherence", default="isotropic", help="isotropic (default), full or independent")
+    s.add_argument("--taper", type=float, default=DEFAULT_TAPER, help="cosine lead-in length [m] (default 50)")
+    s.add_argument("--out", required=True, help="output file, .csv or .npz")
+    s.set_defaults(func=run_synth)
+
+    p = psub.add_parser("psd", help="Welch PSD of a measured or synthesised profile",
+                        description="Spatial PSD (Welch, Hann, 50 %% overlap) with chi-square bands; writes "
+                                    "psd.csv, bands.csv and psd.png.")
+    _add_input_options(p)
+    p.add_argument("--out", required=True, help="output folder")
+    p.set_defaults(func=run_psd)
+
+    f = psub.add_parser("fit", help="fit a roughness model to a profile's PSD",
+                        description="Least squares in log10 space on third-octave band means; writes fit.json "
+                                    "and fit.png.")
+    _add_input_options(f)
+    f.add_argument("--model", required=True, help="asphalt, cement or iso")
+    f.add_argument("--band", nargs=2, type=float, metavar=("NMIN", "NMAX"),
+                   help="fit band [cycles/m] (default: lowest usable Welch bin to 0.8 x Nyquist, within 0.01-10)")
+    f.add_argument("--fraction", type=int, default=3, help="bands per octave (default 3)")
+    f.add_argument("--fit-alpha", choices=["auto", "yes", "no"], default="auto",
+                   help="fit the corner frequency alpha (default auto: only when the band reaches it)")
+    f.add_argument("--track", type=int, default=0, help="track (elevation column) to fit (default 0)")
+    f.add_argument("--out", required=True, help="output folder")
+    f.set_defaults(func=run_fit)
+
+
+def run_synth(args) -> int:
+    choice(args.pavement, preset_names(), "pavement preset")
+    choice(args.amplitudes, AMPLITUDE_KINDS, "amplitudes")
+    choice(args.coherence, COHERENCE_KINDS, "coherence model")
+    out = Path(args.out)
+    if out.suffix.lower() not in (".csv", ".npz"):
+        raise UsageError(f"--out {args.out}: expected a .csv or .npz file name")
+    for name in ("length", "dx"):
+        v = getattr(args, name)
+        if not math.isfinite(v) or v <= 0:
+            raise UsageError(f"--{name} must be positive, got {v:g}")
+    tracks = _tracks(args.tracks) if args.tracks is not None else _default_tracks(args.aircraft)
+    with _library_errors():
+        prof = synthesize(get_preset(args.pavement), tracks, length=args.length, dx=args.dx,
+                          band=tuple(args.band), seed=args.seed, amplitudes=args.amplitudes,
+                          coherence=args.coherence, taper_length=args.taper)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{out.stem}.partial-", suffix=out.suffix, dir=out.parent)
+    os.close(fd)
+    try:
+        save_profile(prof, tmp)
+        os.replace(tmp, out)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.remove(tmp)
+        raise
+    rms = np.sqrt(np.mean(prof.tracks[:, prof.x >= args.taper] ** 2, axis=1))
+    print(f"{out}: {prof.ntracks} tracks x {prof.x.size} stations, {args.pavement}, seed {args.seed}; "
+          f"rms after the taper [mm]: {', '.join(f'{1e3 * r:.3f}' for r in rms)}; "
+          f"target {1e3 * math.sqrt(prof.provenance['variance_target_m2']):.3f}")
+    return 0
+
+
+def _load_and_prepare(args):
+    du = args.distance_units or args.units
+    eu = args.elevation_units or args.units
+    if not math.isfinite(args.confidence) or not 0 < args.confidence < 1:
+        raise UsageError(f"--confidence must be between 0 and 1, got {args.confidence:g}")
+    if not Path(args.file).is_file():
+        raise UsageError(f"{args.file}: no such file")
+    prof = read_profile(args.file, du, eu, args.fill)
+    prof = detrend(prof)
+    if args.highpass is not None:
+        prof = highpass(prof, args.highpass)
+    if args.despike:
+        prof = despike(prof)
+    return prof
+
+
+def _psd_columns(psd):
+    cols = {"n_cpm": psd.n}
+    for j in range(psd.gd.shape[0]):
+        cols[f"gd{j}_m3"] = psd.gd[j]
+        cols[f"lower{j}_m3"] = psd.lower[j]
+        cols[f"upper{j}_m3"] = psd.upper[j]
+    cols["dof"] = psd.dof
+    return cols
+
+
+def run_psd(args) -> int:
+    with _library_errors():
+        prof = _load_and_prepare(args)
+        if args.segment is not None and args.segment > prof.length:
+            raise UsageError(f"profile {args.file} is {prof.length:g} m long; --segment {args.segment:g} needs a "
+                             f"profile at least {args.segment:g} m long")
+        psd = welch_psd(prof, args.segment, args.confidence)
+        bands = band_average(psd, 3)
+    from profiles.plots import plot_psd
+    with atomic_output(args.out) as tmp:
+        header = (f"Welch PSD of {args.file}: Hann, 50% overlap, {psd.segment_length:g} m segments, "
+                  f"{psd.n_segments} segments, {psd.confidence:.0%} chi-square band; Gd one-sided [m^3]")
+        write_csv(tmp / "psd.csv", _psd_columns(psd), header)
+        bcols = {"n_center_cpm": bands.n_center, "n_lower_cpm": bands.n_lower, "n_upper_cpm": bands.n_upper}
+        for j in range(bands.gd.shape[0]):
+            bcols[f"gd{j}_m3"] = bands.gd[j]
+        bcols["bins"] = bands.count
+        write_csv(tmp / "bands.csv", bcols, "third-octave band means of psd.csv")
+        fig = plot_psd(psd, bands)
+        fig.savefig(tmp / "psd.png", dpi=120)
+    print(f"{args.out}: psd.csv, bands.csv, psd.png ({psd.n.size} bins, {psd.segment_length:g} m segments, "
+          f"rms {', '.join(f'{1e3 * s:.3g}' for s in np.std(prof.tracks, axis=1))} mm)")
+    return 0
+
+
+def run_fit(args) -> int:
+    choice(args.model, FIT_MODELS, "fit model")
+    if args.fraction < 1:
+        raise UsageError(f"--fraction must be a positive integer, got {args.fraction}")
+    with _library_errors():
+        prof = _load_and_prepare(args)
+        if not 0 <= args.track < prof.ntracks:
+            raise UsageError(f"--track {args.track}: {args.file} has {prof.ntracks} track(s)")
+        if args.band is None:
+            seg = args.segment or prof.length / 8.0
+            band = (max(DEFAULT_BAND[0], 3.0 / seg), min(DEFAULT_BAND[1], 0.8 * 0.5 / prof.dx))
+        else:
+            band = tuple(args.band)
+        seg = check_band(prof, band, args.segment)
+        psd = welch_psd(prof, seg, args.confidence)
+        fit_alpha = {"auto": None, "yes": True, "no": False}[args.fit_alpha]
+        fit = fit_psd(psd, args.model, band=band, fraction=args.fraction, track=args.track, fit_alpha=fit_alpha)
+        bands = band_average(psd, args.fraction, band)
+    from profiles.plots import plot_fit
+    with atomic_output(args.out) as tmp:
+        write_json(tmp / "fit.json", {**fit.as_dict(), "source": str(args.file), "segment_m": psd.segment_length,
+                                      "n_segments": psd.n_segments, "processing": prof.provenance.get("processing", []),
+                                      "r2_space": "log10 Gd over band means"})
+        fig = plot_fit(psd, fit, bands)
+        fig.savefig(tmp / "fit.png", dpi=120)
+    params = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in fit.params.items())
+    print(f"{args.out}: {fit.model} fit over {band[0]:g}-{band[1]:g} cycles/m: {params}; R^2 = {fit.r2:.4f} "
+          f"(log10, {fit.n_center.size} bands); fixed: {', '.join(fit.fixed) or 'none'}")
+    return 0

@@ -1,0 +1,99 @@
+"""Profile preprocessing before PSD estimation: linear detrend, zero-phase high-pass, despike.
+
+Every function takes a :class:`~profiles.profile_io.Profile` and returns a new one, appending the step
+and its settings to ``provenance["processing"]``.
+
+References
+----------
+SPEC.md section 6; ISO 8608:2016 (detrending and high-pass filtering of measured profiles).
+"""
+from __future__ import annotations
+
+import numpy as np
+from scipy import signal
+
+from .profile_io import Profile, ProfileLengthError
+
+#: a zero-phase high-pass needs the profile to span several cutoff wavelengths
+HIGHPASS_MIN_WAVELENGTHS = 3.0
+
+
+def detrend(profile: Profile) -> Profile:
+    """Remove the least-squares straight line from every track (mean and grade)."""
+    tracks = signal.detrend(np.asarray(profile.tracks), axis=1, type="linear")
+    return profile.replace(tracks=tracks, provenance_step={"step": "detrend", "type": "linear"})
+
+
+def highpass(profile: Profile, cutoff_wavelength: float, order: int = 4) -> Profile:
+    """Zero-phase Butterworth high-pass (forward-backward) removing wavelengths longer than the cutoff.
+
+    Parameters
+    ----------
+    cutoff_wavelength : float
+        -3 dB wavelength of each pass; forward-backward filtering gives -6 dB there [m].
+    order : int
+        Butterworth order of each pass (the forward-backward response is its square).
+
+    Raises
+    ------
+    ProfileLengthError
+        If the profile is shorter than ``HIGHPASS_MIN_WAVELENGTHS`` cutoff wavelengths, or the cutoff is
+        not longer than two station spacings.
+    """
+    lam = float(cutoff_wavelength)
+    if not np.isfinite(lam) or lam <= 0:
+        raise ValueError(f"high-pass cutoff wavelength must be positive, got {cutoff_wavelength!r}")
+    if lam <= 2.0 * profile.dx:
+        raise ProfileLengthError(f"high-pass cutoff wavelength {lam:g} m must exceed two station spacings "
+                                 f"({2 * profile.dx:g} m)")
+    need = HIGHPASS_MIN_WAVELENGTHS * lam
+    if profile.length < need:
+        raise ProfileLengthError(f"profile is {profile.length:g} m long; a high-pass at {lam:g} m needs at "
+                                 f"least {need:g} m ({HIGHPASS_MIN_WAVELENGTHS:g} wavelengths)")
+    sos = signal.butter(order, 1.0 / lam, btype="highpass", fs=1.0 / profile.dx, output="sos")
+    tracks = signal.sosfiltfilt(sos, np.asarray(profile.tracks), axis=1)
+    return profile.replace(tracks=tracks, provenance_step={"step": "highpass", "cutoff_wavelength_m": lam,
+                                                           "order": order, "filter": "Butterworth, zero-phase"})
+
+
+def find_spikes(z, threshold: float = 25.0, window: int = 5):
+    """Indices of isolated spikes: residual from a running median beyond ``threshold`` noise sigmas.
+
+    The noise sigma is estimated from the second difference ``d_i = z_i - (z_{i-1} + z_{i+1})/2``
+    (1.4826 MAD(d)/sqrt(1.5), the standard deviation of white measurement noise). Real profiles have
+    heavy-tailed texture (joints, cracks: the measured profile in tests/data has genuine features up to
+    20 sigma), so the default threshold of 25 only flags gross errors; its two spikes are at 56 and 64.
+    """
+    z = np.asarray(z, dtype=float)
+    if window < 3 or window % 2 == 0:
+        raise ValueError(f"despike window must be an odd number >= 3, got {window}")
+    if z.size < window + 2:
+        return np.array([], dtype=int)
+    med = signal.medfilt(z, window)
+    h = window // 2
+    # medfilt pads with zeros: use the nearest full-window median at the ends
+    med[:h] = med[h]
+    med[-h:] = med[-h - 1]
+    d = z[1:-1] - 0.5 * (z[:-2] + z[2:])
+    sigma = 1.4826 * np.median(np.abs(d - np.median(d))) / np.sqrt(1.5)
+    if sigma == 0:
+        return np.array([], dtype=int)
+    return np.nonzero(np.abs(z - med) > threshold * sigma)[0]
+
+
+def despike(profile: Profile, threshold: float = 25.0, window: int = 5) -> Profile:
+    """Replace isolated spikes (see :func:`find_spikes`) by linear interpolation between their neighbours.
+
+    The positions replaced are recorded in the provenance (``x_m`` per track).
+    """
+    tracks = np.array(profile.tracks)
+    found = []
+    for j in range(tracks.shape[0]):
+        idx = find_spikes(tracks[j], threshold, window)
+        if idx.size:
+            ok = np.ones(tracks.shape[1], dtype=bool)
+            ok[idx] = False
+            tracks[j, idx] = np.interp(profile.x[idx], profile.x[ok], tracks[j, ok])
+        found.append(profile.x[idx].tolist())
+    return profile.replace(tracks=tracks, provenance_step={"step": "despike", "threshold_sigma": threshold,
+                                                           "window": window, "x_m": found})
