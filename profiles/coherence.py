@@ -60,10 +60,13 @@ def track_csd(model, n, y_offsets, kind: str = "isotropic"):
     y = np.asarray(y_offsets, dtype=float)
     gd = model.gd(n)
     out = np.empty((n.size, y.size, y.size))
+    rho_of = {}  # one coherence evaluation per distinct separation (a = b gives two, not three)
     for j in range(y.size):
         for k in range(j, y.size):
-            rho = coherence(model, n, y[j] - y[k], kind)
-            out[:, j, k] = out[:, k, j] = gd * rho
+            sep = round(abs(y[j] - y[k]), 12)
+            if sep not in rho_of:
+                rho_of[sep] = gd * coherence(model, n, sep, kind)
+            out[:, j, k] = out[:, k, j] = rho_of[sep]
     return out
 
 
@@ -98,7 +101,9 @@ def wheel_input_csd(model, freq, speed: float, y_offsets, x_positions, kind: str
     n = freq / speed
     spatial = track_csd(model, n, y_offsets, kind).astype(complex)
     x = np.asarray(x_positions, dtype=float)
-    phase = np.exp(2j * np.pi * n[:, None, None] * (x[None, :, None] - x[None, None, :]))
+    dx = x[:, None] - x[None, :]
+    lags, index = np.unique(np.round(dx, 12), return_inverse=True)
+    phase = np.exp(2j * np.pi * n[:, None] * lags[None, :])[:, index.reshape(dx.shape)]
     weight = np.ones_like(n)
     if n_band is not None:
         weight = np.where((n >= n_band[0]) & (n <= n_band[1]), 1.0, 0.0)

@@ -1,0 +1,163 @@
+"""Fast PEM band variances of CGA, PSA, NGDLC, MGDLC for many parameter sets at once.
+
+The same mathematics as :func:`psd_reference.linear_model.frf_condensed` and
+:func:`psd_reference.pem.pem_psd` (tested against them), written for throughput: every matrix entry is
+its own (samples, nfreq) array ("structure of arrays"), samples are processed in cache-sized chunks, and
+the chunks run on a thread pool (numpy releases the GIL in elementwise work).
+
+References
+----------
+SPEC.md sections 2, 3, 8 and 10.
+"""
+from __future__ import annotations
+
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+from .aircraft import G
+
+BATCH_RESPONSES = ("CGA", "PSA", "NGDLC", "MGDLC")
+#: parameters that may vary per sample (arrays of shape (N,)); the rest are scalars
+SAMPLE_FIELDS = ("Ms", "Ip", "Ir", "mn", "mr", "ml", "Kn", "Kr", "Kl", "Cn", "Cr", "Cl",
+                 "kn", "kr", "kl", "cn", "cr", "cl")
+
+
+def trapezoid_weights(freq) -> np.ndarray:
+    """Weights w with ``sum(w * y) == numpy.trapezoid(y, freq)``."""
+    freq = np.asarray(freq, dtype=float)
+    d = np.diff(freq)
+    w = np.zeros_like(freq)
+    w[:-1] += d / 2
+    w[1:] += d / 2
+    return w
+
+
+def sample_table(ac, n: int = 1, **arrays) -> dict:
+    """Per-sample parameter arrays (length n) from an Aircraft, with some fields replaced by arrays."""
+    out = {k: np.full(n, float(getattr(ac, k))) for k in SAMPLE_FIELDS}
+    for k, v in arrays.items():
+        if k not in SAMPLE_FIELDS:
+            raise KeyError(f"{k!r} cannot vary per sample; valid: {', '.join(SAMPLE_FIELDS)}")
+        out[k] = np.broadcast_to(np.asarray(v, dtype=float), (n,)).copy()
+    return out
+
+
+def _chunk_variances(par: dict, geo: tuple, w: np.ndarray, P: np.ndarray, wts: np.ndarray) -> np.ndarray:
+    """Variances (chunk, 4) for one chunk of samples; ``par`` values have shape (chunk, 1).
+
+    Works pseudo-excitation first: for each column p_k of P the wheel forces are combined before the body
+    solve, so every response is computed once per pseudo-excitation rather than once per input. Real
+    factors of a response (w^4 of an acceleration, |T_i|^2/W_i^2 of a DLC) multiply its PSD afterwards.
+    P is lower triangular (Cholesky), so p_k has no entries above k.
+    """
+    a, b, d, e, xp = geo
+    w2 = w * w
+    iw = 1j * w
+    R, Q, E, Z, T = [], [], [], [], []
+    for g, m in zip("nrl", (par["mn"], par["mr"], par["ml"])):
+        S = par[f"K{g}"] + iw * par[f"C{g}"]
+        Tg = par[f"k{g}"] + iw * par[f"c{g}"]
+        wm = w2 * m
+        invD = 1.0 / (S + Tg - wm)
+        Rg = S * invD  # wheel displacement per unit strut-attachment displacement
+        R.append(Rg)
+        Q.append((S - wm) * invD)  # tyre compression per unit ground input (attachment fixed)
+        E.append(Tg * Rg)  # strut force per unit ground input
+        Z.append(Rg * (Tg - wm))  # body-side impedance of the gear
+        T.append(Tg)
+    zrl = Z[1] + Z[2]
+    A00 = Z[0] + zrl - w2 * par["Ms"]
+    A01 = d * Z[0] - e * zrl
+    A02 = b * Z[1] - a * Z[2]
+    A11 = d * d * Z[0] + e * e * zrl - w2 * par["Ip"]
+    A12 = -e * A02
+    A22 = b * b * Z[1] + a * a * Z[2] - w2 * par["Ir"]
+    c00 = A11 * A22 - A12 * A12
+    c01 = A02 * A12 - A01 * A22
+    c02 = A01 * A12 - A02 * A11
+    c11 = A00 * A22 - A02 * A02
+    c12 = A01 * A02 - A00 * A12
+    c22 = A00 * A11 - A01 * A01
+    inv_det = 1.0 / (A00 * c00 + A01 * c01 + A02 * c02)
+    for c in (c00, c01, c02, c11, c12, c22):  # the inverse of A, in place
+        c *= inv_det
+    psd = [np.zeros(inv_det.shape) for _ in range(4)]
+    for k in range(3):
+        g = [None if j < k else E[j] * P[:, j, k] for j in range(3)]
+        gn = g[0] if k == 0 else 0.0
+        gr, gl = g[1] if k <= 1 else 0.0, g[2]
+        F0 = gn + gr + gl
+        F1 = d * gn - e * (gr + gl)
+        F2 = b * gr - a * gl
+        zs = c00 * F0 + c01 * F1 + c02 * F2
+        th = c01 * F0 + c11 * F1 + c12 * F2
+        ph = c02 * F0 + c12 * F1 + c22 * F2
+        u_n = zs + d * th
+        u_r = zs - e * th + b * ph
+        rel_n = -R[0] * u_n if k > 0 else P[:, 0, 0] * Q[0] - R[0] * u_n
+        rel_r = -R[1] * u_r if k > 1 else P[:, 1, k] * Q[1] - R[1] * u_r
+        for i, y in enumerate((zs, zs + xp * th, rel_n, rel_r)):
+            psd[i] += y.real**2
+            psd[i] += y.imag**2
+    W_n = G * (par["Ms"] * e / (d + e) + par["mn"])
+    W_r = G * (par["Ms"] * d / (d + e) * a / (a + b) + par["mr"])
+    w4 = w2 * w2
+    out = np.empty((inv_det.shape[0], 4))
+    # row sums (not BLAS matrix products) so a sample's result does not depend on the chunking
+    out[:, 0] = (psd[0] * (w4 * wts)).sum(axis=1)
+    out[:, 1] = (psd[1] * (w4 * wts)).sum(axis=1)
+    out[:, 2] = (psd[2] * (T[0].real**2 + T[0].imag**2) * wts).sum(axis=1) / W_n[:, 0] ** 2
+    out[:, 3] = (psd[3] * (T[1].real**2 + T[1].imag**2) * wts).sum(axis=1) / W_r[:, 0] ** 2
+    return out
+
+
+def batch_variances(samples: dict, geometry, freq, P, chunk: int = 2, workers: int = 1) -> np.ndarray:
+    """Band variances of CGA, PSA, NGDLC, MGDLC for N parameter sets under one input (pseudo-excitations P).
+
+    Parameters
+    ----------
+    samples : dict field -> array (N,)
+        Every name of SAMPLE_FIELDS (see :func:`sample_table`); DLCs use each sample's own static loads.
+    geometry : (a, b, d, e, xp) [m]
+    freq : ndarray (nfreq,) [Hz]
+    P : ndarray (nfreq, 3, 3)
+        Lower-triangular pseudo-excitations of the wheel-input matrix
+        (:func:`psd_reference.pem.pseudo_excitations` with method "cholesky").
+    chunk : samples per chunk (small chunks stay in cache: fastest measured)
+    workers : threads over chunks (numpy drops the GIL only for large arrays: 1 measured fastest)
+
+    Returns
+    -------
+    ndarray (N, 4): variances in BATCH_RESPONSES order [(m/s^2)^2, (m/s^2)^2, -, -]
+    """
+    freq = np.asarray(freq, dtype=float)
+    if np.any(np.triu(np.abs(P), 1) > 0):
+        raise ValueError("batch_variances needs lower-triangular pseudo-excitations (method 'cholesky')")
+    w = 2.0 * np.pi * freq
+    wts = trapezoid_weights(freq)
+    n = len(next(iter(samples.values())))
+    geo = tuple(float(x) for x in geometry)
+    starts = range(0, n, chunk)
+
+    def job(s):
+        par = {k: np.asarray(v[s:s + chunk], dtype=float)[:, None] for k, v in samples.items()}
+        return _chunk_variances(par, geo, w, P, wts)
+
+    if workers == 1 or n <= chunk:
+        parts = [job(s) for s in starts]
+    else:
+        with ThreadPoolExecutor(workers) as pool:
+            parts = list(pool.map(job, starts))
+    return np.concatenate(parts, axis=0)
+
+
+def condition_variances(ac, roughness, speed: float, coherence: str = "isotropic", band=(0.1, 30.0),
+                        df: float = 0.01, spatial_band=None) -> dict:
+    """Band variances of CGA, PSA, NGDLC, MGDLC of one aircraft at one condition (fast path of the PEM)."""
+    from .pem import frequency_grid, input_csd, pseudo_excitations
+
+    freq = frequency_grid(band, df)
+    P = pseudo_excitations(input_csd(ac, roughness, freq, speed, coherence, spatial_band), "cholesky")
+    var = batch_variances(sample_table(ac, 1), (ac.a, ac.b, ac.d, ac.e, ac.xp), freq, P, workers=1)[0]
+    return dict(zip(BATCH_RESPONSES, map(float, var)))
