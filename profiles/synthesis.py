@@ -78,7 +78,10 @@ def factor_csd(csd):
         tol = 1e-9 * np.maximum(lam.max(axis=1, keepdims=True), 1e-300)
         if np.any(lam < -tol):
             raise ValueError("track cross-spectral matrix is not positive semi-definite")
-        out[rest] = vec * np.sqrt(np.clip(lam, 0.0, None))[:, None, :]
+        # round-off eigenvalues of a singular matrix are ~1e-16 lam_max: zero them, or their square roots
+        # (1e-8 relative) would put spurious components into tracks that should be identical
+        lam = np.where(lam < 1e-12 * lam.max(axis=1, keepdims=True), 0.0, lam)
+        out[rest] = vec * np.sqrt(lam)[:, None, :]
     return out
 
 
@@ -126,13 +129,14 @@ class Harmonics:
         return (c @ z.real.T - s @ z.imag.T).T
 
 
-def band_grid(length: float, dx: float, band=DEFAULT_BAND, ntracks: int = 1):
+def band_grid(length: float, dx: float, band=DEFAULT_BAND, ntracks: int = 1, period_factor: int = 1):
     """FFT grid and in-band harmonics of an ``ntracks``-component spectral representation.
 
     The FFT bins have spacing ``dn = 1/(nfft dx)``. Following Deodatis (1996), bins are grouped in
-    consecutive runs of ``ntracks``: group l holds bins ``l*ntracks + m``, one per component m, so every
-    component has harmonics at spacing ``ntracks*dn`` shifted by ``m*dn`` and no two components share a
-    frequency. This makes each realisation ergodic: over the period every track's mean square and every
+    consecutive runs of ``ntracks``: group l holds bins ``l*ntracks + m + 1``, one per component m, so
+    every component has harmonics at spacing ``ntracks*dn`` shifted by ``(m + 1)*dn`` and no two components
+    share a frequency (the +1, Deodatis' m/n with m = 1..n, keeps the period of every track at 1/dn: with
+    bins l*ntracks the first track would repeat every 1/(ntracks dn)). This makes each realisation ergodic: over the period every track's mean square and every
     cross-covariance equal the band integral of the target CSD, not just on average over phases. Each
     group is a cell of width ``ntracks*dn`` centred on ``n_l`` (trimmed or stretched to the band edges
     at the ends; ``weights`` = cell width / (ntracks*dn)).
@@ -140,7 +144,8 @@ def band_grid(length: float, dx: float, band=DEFAULT_BAND, ntracks: int = 1):
     Returns
     -------
     nfft : int
-        Number of stations (length/dx + 1): the FFT period nfft*dx just exceeds the length.
+        FFT length: ``period_factor`` times the number of stations (length/dx + 1), so the period
+        nfft*dx is at least the length.
     dn : float
         FFT bin spacing 1/(nfft dx) [cycles/m].
     n_group : ndarray, shape (ngroups,)
@@ -160,27 +165,27 @@ def band_grid(length: float, dx: float, band=DEFAULT_BAND, ntracks: int = 1):
         raise ValueError(f"band upper edge {nmax:g} cycles/m exceeds the Nyquist frequency 1/(2 dx) = "
                          f"{nyquist:g} cycles/m; use dx <= {0.5 / nmax:g} m")
     r = int(ntracks)
-    nfft = int(round(length / dx)) + 1
+    nfft = (int(round(length / dx)) + 1) * int(period_factor)
     dn = 1.0 / (nfft * dx)
     kmax = (nfft - 1) // 2  # strictly below Nyquist: the Nyquist bin of irfft is not a full cosine
     width = r * dn
-    # group l: bins l*r .. l*r + r - 1, cell [l*r - 1/2, (l+1)*r - 1/2] dn
-    l_lo = max(1, int(math.floor((nmin / dn + 0.5) / r)))
-    l_hi = min((kmax - (r - 1)) // r, int(math.ceil((nmax / dn + 0.5) / r)) - 1)
+    # group l: bins l*r + 1 .. l*r + r, cell [l*r + 1/2, (l+1)*r + 1/2] dn
+    l_lo = max(0, int(math.floor((nmin / dn - 0.5) / r)))
+    l_hi = min((kmax - r) // r, int(math.ceil((nmax / dn - 0.5) / r)) - 1)
     groups = np.arange(l_lo, l_hi + 1)
     if groups.size < 2:
         raise ValueError(f"band {nmin:g}-{nmax:g} cycles/m holds fewer than 2 harmonics per track of a "
                          f"{length:g} m profile (spacing {width:g} cycles/m); the profile must be at least "
                          f"{2.0 * r / (nmax - nmin):g} m long")
-    lo = (groups * r - 0.5) * dn
+    lo = (groups * r + 0.5) * dn
     edges = np.concatenate([lo, [lo[-1] + width]])
     edges[0], edges[-1] = nmin, nmax
     edges = np.clip(edges, nmin, nmax)
     weights = np.diff(edges) / width
     keep = weights > 0
     groups, weights = groups[keep], weights[keep]
-    n_group = (groups * r + 0.5 * (r - 1)) * dn
-    bins = groups[:, None] * r + np.arange(r)[None, :]
+    n_group = (groups * r + 0.5 * (r + 1)) * dn
+    bins = groups[:, None] * r + 1 + np.arange(r)[None, :]
     return nfft, dn, n_group, weights, bins
 
 
@@ -200,7 +205,11 @@ def harmonics(model, y_offsets, length: float, dx: float = DEFAULT_DX, band=DEFA
         raise ValueError(f"y_offsets must be a non-empty list of finite lateral offsets [m], got {y_offsets!r}")
     rng, _ = _rng(seed)
     ntr = y.size
-    nfft, dn, n_group, w, bins = band_grid(length, dx, band, ntr)
+    # random phase: period = record, so every realisation has the exact band variance. Gaussian: a period
+    # ntracks times the record, so each track has harmonics at spacing <= 1/length, as many independent
+    # amplitudes per Welch bin as a sample record of a Gaussian process has (chi-square statistics hold)
+    period_factor = 1 if amplitudes == "random-phase" else ntr
+    nfft, dn, n_group, w, bins = band_grid(length, dx, band, ntr, period_factor)
     H = factor_csd(track_csd(model, n_group, y, coherence))  # (ngroups, ntr, ntr)
     scale = np.sqrt(2.0 * w * ntr * dn)  # one-sided PSD: a cosine of amplitude A carries variance A^2/2
     shape = (ntr, n_group.size)
@@ -281,8 +290,9 @@ def synthesize(model, y_offsets, length: float = 3000.0, dx: float = DEFAULT_DX,
         raise ValueError(f"taper length {taper_length:g} m must be shorter than the profile ({length:g} m)")
     _, seed_int = _rng(seed)
     h = harmonics(model, y_offsets, length, dx, band, seed, amplitudes, coherence)
-    x = dx * np.arange(h.nfft)
-    tracks = h.evaluate_fft() * cosine_taper(x, taper_length)
+    nx = int(round(length / dx)) + 1
+    x = dx * np.arange(nx)
+    tracks = h.evaluate_fft()[:, :nx] * cosine_taper(x, taper_length)
     prov = {
         "generator": "profiles.synthesis.synthesize (Shinozuka-Deodatis spectral representation, FFT)",
         "model": getattr(model, "name", type(model).__name__),
