@@ -1,0 +1,155 @@
+"""Spectral statistics of simulated responses: Welch PSDs with chi-square bands, the PEM reference seen
+through the Welch window, band variances with confidence intervals, and in-band fractions.
+
+References
+----------
+SPEC.md sections 8 and 11. Bendat & Piersol (2010), "Random Data", 4th ed., sections 8.5 (chi-square
+interval of a PSD estimate) and 8.2.1 (variance of a mean-square estimate, ``Var = (1/T) int G^2 df``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import signal, stats
+
+from profiles.estimation import chi2_band, welch_dof
+
+DEFAULT_SEGMENT_S = 20.0
+
+
+@dataclass(frozen=True)
+class WelchEstimate:
+    """One-sided Welch PSD of one or more signals with a chi-square confidence band.
+
+    Attributes
+    ----------
+    freq : ndarray (nfreq,) [Hz], starting at 0
+    psd : ndarray (..., nfreq) [unit^2/Hz]
+    lower, upper : ndarray like psd, the band at ``confidence``
+    dof : ndarray (nfreq,): equivalent degrees of freedom (half at the 0 and Nyquist bins, which are real;
+        as in scipy.signal.welch those two bins are not doubled, so they estimate half the one-sided density)
+    confidence, segment_s, n_segments, fs
+    """
+
+    freq: np.ndarray = field(repr=False)
+    psd: np.ndarray = field(repr=False)
+    lower: np.ndarray = field(repr=False)
+    upper: np.ndarray = field(repr=False)
+    dof: np.ndarray = field(repr=False)
+    confidence: float
+    segment_s: float
+    n_segments: int
+    fs: float
+
+
+def welch_bands(x, fs: float, segment_s: float = DEFAULT_SEGMENT_S, confidence: float = 0.95) -> WelchEstimate:
+    """Welch PSD (Hann, 50 % overlap, mean removed per segment) with chi-square bands (SPEC section 11).
+
+    Parameters
+    ----------
+    x : array_like (..., nt), signals along the last axis
+    fs : float, sampling rate [Hz]
+    segment_s : float, segment length [s] (default 20 s)
+    confidence : float, level of the two-sided band
+    """
+    x = np.asarray(x, dtype=float)
+    nperseg = int(round(segment_s * fs))
+    if nperseg < 16:
+        raise ValueError(f"a Welch segment of {segment_s:g} s at {fs:g} Hz holds {nperseg} samples; need >= 16")
+    if x.shape[-1] < nperseg:
+        raise ValueError(f"record of {x.shape[-1] / fs:g} s is shorter than one Welch segment ({segment_s:g} s)")
+    noverlap = nperseg // 2
+    freq, psd = signal.welch(x, fs=fs, window="hann", nperseg=nperseg, noverlap=noverlap,
+                             detrend="constant", scaling="density", axis=-1)
+    nseg = (x.shape[-1] - noverlap) // (nperseg - noverlap)
+    dof = np.full(freq.shape, welch_dof(nperseg, nseg, noverlap))
+    dof[0] *= 0.5
+    if nperseg % 2 == 0:
+        dof[-1] *= 0.5
+    lower, upper = chi2_band(psd, dof, confidence)
+    return WelchEstimate(freq=freq, psd=psd, lower=lower, upper=upper, dof=dof, confidence=float(confidence),
+                         segment_s=nperseg / fs, n_segments=int(nseg), fs=float(fs))
+
+
+def window_kernel(nperseg: int, fs: float, offsets) -> np.ndarray:
+    """Spectral kernel of the periodic Hann window, ``K(nu) = |W(nu)|^2 / (fs sum w^2)`` [1/Hz].
+
+    The expected Welch estimate is ``E[G_hat(f)] = int G(f') K(f - f') df'`` (``int K = 1``).
+    """
+    w = signal.get_window("hann", nperseg)
+    t = np.arange(nperseg) / fs
+    offsets = np.asarray(offsets, dtype=float)
+    W = np.exp(-2j * np.pi * offsets[:, None] * t[None, :]) @ w
+    return np.abs(W) ** 2 / (fs * np.sum(w**2))
+
+
+def smooth_reference(freq_ref, psd_ref, welch: WelchEstimate, reach_bins: int = 12) -> np.ndarray:
+    """The PEM reference as the Welch estimator sees it: PSD convolved with the window kernel.
+
+    ``freq_ref`` (uniform) and the 1-D ``psd_ref`` must extend ``reach_bins`` Welch bins beyond the
+    frequencies compared (outside the grid the reference is taken as 0). Returns values at ``welch.freq``.
+    """
+    freq_ref = np.asarray(freq_ref, dtype=float)
+    psd_ref = np.asarray(psd_ref, dtype=float)
+    df = freq_ref[1] - freq_ref[0]
+    bin_hz = 1.0 / welch.segment_s
+    m = int(np.ceil(reach_bins * bin_hz / df))
+    offsets = df * np.arange(-m, m + 1)
+    nperseg = int(round(welch.segment_s * welch.fs))
+    K = window_kernel(nperseg, welch.fs, offsets) * df
+    K /= K.sum()  # the truncated kernel still integrates to one
+    grid = welch.freq[:, None] - offsets[None, :]
+    # the one-sided PSD seen by a two-sided kernel: negative frequencies mirror positive ones
+    g = np.interp(np.abs(grid).ravel(), freq_ref, psd_ref, left=0.0, right=0.0).reshape(grid.shape)
+    return g @ K
+
+
+def fraction_in_band(welch: WelchEstimate, reference, band) -> float:
+    """Fraction of Welch bins in ``band`` [Hz] whose chi-square band holds the reference value."""
+    sel = (welch.freq >= band[0]) & (welch.freq <= band[1])
+    ref = np.asarray(reference)[..., sel]
+    inside = (welch.lower[..., sel] <= ref) & (ref <= welch.upper[..., sel])
+    return float(np.mean(inside))
+
+
+def welch_band_variance(welch: WelchEstimate, band) -> np.ndarray:
+    """Band variance from a Welch PSD: trapezoid integral over ``band`` [Hz] (SPEC section 11 ``rms``)."""
+    sel = (welch.freq >= band[0] - 1e-12) & (welch.freq <= band[1] + 1e-12)
+    return np.trapezoid(welch.psd[..., sel], welch.freq[sel], axis=-1)
+
+
+@dataclass(frozen=True)
+class VarianceCheck:
+    """Simulated band variance against the PEM variance, with the interval expected under agreement.
+
+    ``ratio`` = simulated / PEM; the interval [lower, upper] is where the ratio falls with probability
+    ``confidence`` if the simulation is a Gaussian process with the PEM spectrum: the mean square of a
+    record of length T has ``dof = 2 T (int G df)^2 / int G^2 df`` (Bendat & Piersol 8.2.1) and
+    ``ratio ~ chi2(dof)/dof``.
+    """
+
+    ratio: float
+    lower: float
+    upper: float
+    dof: float
+    confidence: float
+
+    @property
+    def inside(self) -> bool:
+        return self.lower <= self.ratio <= self.upper
+
+
+def variance_check(sim_variance: float, freq_ref, psd_ref, record_s: float, band,
+                   confidence: float = 0.95) -> VarianceCheck:
+    """Compare a simulated band variance with the PEM band variance (``freq_ref``, ``psd_ref``)."""
+    freq_ref = np.asarray(freq_ref, dtype=float)
+    sel = (freq_ref >= band[0] - 1e-12) & (freq_ref <= band[1] + 1e-12)
+    g = np.asarray(psd_ref, dtype=float)[sel]
+    f = freq_ref[sel]
+    pem_var = np.trapezoid(g, f)
+    dof = 2.0 * record_s * pem_var**2 / np.trapezoid(g * g, f)
+    a = 1.0 - confidence
+    lo, hi = stats.chi2.ppf([a / 2, 1 - a / 2], dof) / dof
+    return VarianceCheck(ratio=float(sim_variance / pem_var), lower=float(lo), upper=float(hi), dof=float(dof),
+                         confidence=float(confidence))
