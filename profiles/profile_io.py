@@ -361,7 +361,8 @@ def _finish_measured(path, x, values, lines, names, distance_unit, elevation_uni
                       f"resampled to a uniform {dx:g} m grid by cubic interpolation", ProfileWarning, stacklevel=3)
         x = xu
     else:
-        x = x[0] + dx * np.arange(x.size)  # snap printing round-off onto the uniform grid
+        # snap printing round-off onto the uniform grid through the first and last stations
+        x = x[0] + (x[-1] - x[0]) / (x.size - 1) * np.arange(x.size)
     check_elevation_unit(values.T, elevation_unit, path)
     ntr = values.shape[1]
     if y_offsets is None:

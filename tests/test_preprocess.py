@@ -1,0 +1,59 @@
+"""Tests of profiles.preprocess: detrend, zero-phase high-pass, despike."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from profiles.preprocess import despike, detrend, find_spikes, highpass
+from profiles.profile_io import Profile, ProfileLengthError, read_delimited
+
+MEASURED = Path(__file__).parent / "data" / "measured_road_profile_1.txt"
+
+
+def _profile(z, dx=0.1):
+    return Profile(dx * np.arange(np.shape(z)[-1]), z, [0.0] * np.atleast_2d(z).shape[0])
+
+
+def test_detrend_removes_line_exactly():
+    x = 0.1 * np.arange(1000)
+    wave = 1e-3 * np.sin(2 * np.pi * x / 7.3)
+    p = detrend(_profile(583.0 + 0.01 * x + wave))
+    ref = wave - np.polyval(np.polyfit(x, wave, 1), x)
+    np.testing.assert_allclose(p.tracks[0], ref, atol=1e-9)
+    assert p.provenance["processing"][-1]["step"] == "detrend"
+
+
+def test_highpass_removes_long_waves_and_keeps_short_ones_without_phase_shift():
+    x = 0.1 * np.arange(20000)
+    long, short = np.sin(2 * np.pi * x / 500.0), 1e-3 * np.sin(2 * np.pi * x / 5.0)
+    p = highpass(_profile(long + short), cutoff_wavelength=50.0)
+    mid = slice(5000, 15000)  # away from the edges
+    # 4th-order Butterworth twice: |H|^2 at a wavelength 10x the cutoff is (1/(1+10^8))^... < 1e-7
+    np.testing.assert_allclose(p.tracks[0][mid], short[mid], atol=2e-5)
+
+
+def test_highpass_length_errors():
+    p = _profile(np.zeros(1000))  # 99.9 m
+    with pytest.raises(ProfileLengthError, match=r"profile is 99.9 m long; a high-pass at 50 m needs at least 150 m"):
+        highpass(p, 50.0)
+    with pytest.raises(ProfileLengthError, match="must exceed two station spacings"):
+        highpass(p, 0.15)
+
+
+def test_despike_finds_the_two_spikes_of_the_measured_profile():
+    p = despike(detrend(read_delimited(MEASURED)))
+    assert p.provenance["processing"][-1]["x_m"] == [[479.0, 1021.0]]
+    raw = detrend(read_delimited(MEASURED))
+    i = int(np.argmin(np.abs(p.x - 479.0)))
+    assert p.tracks[0, i] == pytest.approx(0.5 * (raw.tracks[0, i - 1] + raw.tracks[0, i + 1]))
+
+
+def test_despike_synthetic_spike_and_no_false_alarm_on_gaussian_noise():
+    rng = np.random.default_rng(0)
+    z = np.cumsum(rng.standard_normal(5000)) * 1e-4 + 1e-5 * rng.standard_normal(5000)
+    # a Gaussian residual beyond 25 sigma has probability ~1e-137: no flag expected
+    assert find_spikes(z).size == 0
+    z[1234] += 0.01
+    np.testing.assert_array_equal(find_spikes(z), [1234])
+    with pytest.raises(ValueError, match="odd number"):
+        find_spikes(z, window=4)
