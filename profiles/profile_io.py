@@ -483,9 +483,10 @@ def read_erd(path, distance_unit: str | None = None, elevation_unit: str | None 
             end = i
             break
         if s:
-            m = re.match(r"([A-Za-z]+)\s*(.*)", s)
-            if m:
-                keys[m.group(1).upper()] = m.group(2).split()
+            # ERD keywords fill the first 8 columns and may run into their values ("UNITSNAMmm")
+            key, rest = line[:8].strip().upper(), line[8:]
+            if key.isalpha():
+                keys[key] = rest.split()
     if end is None:
         raise ProfileFormatError(f"{path}: no END line; expected the ERD header to end with END")
     units = keys.get("UNITSNAM") or keys.get("UNITS")

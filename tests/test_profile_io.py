@@ -146,6 +146,15 @@ def test_read_erd(tmp_path):
     assert p.provenance["columns"] == ["left", "right"] and p.provenance["title"] == "test section"
 
 
+def test_read_erd_keywords_run_into_values(tmp_path):
+    """ERD keywords are 8 columns wide: real LTPP files write 'UNITSNAMmm      mm'."""
+    header = ERD.replace("UNITSNAM mm      mm", "UNITSNAMmm      mm").replace("SHORTNAM  left", "SHORTNAMleft   ")
+    z = np.cos(np.arange(40) * 0.2)
+    p = read_erd(_write(tmp_path, header + "\n".join(f" {a:.5f} {a:.5f}" for a in z), "ltpp.erd"))
+    np.testing.assert_allclose(p.tracks[0], 1e-3 * z, atol=1e-8)
+    assert p.provenance["elevation_unit"] == "mm" and p.provenance["columns"][0] == "left"
+
+
 def test_erd_errors(tmp_path):
     f = _write(tmp_path, ERD + "1 2\n3 4\n", "short.erd")
     with pytest.raises(ProfileFormatError, match=r"expected 2 x 40 = 80 values after END .* found 4"):
