@@ -1,0 +1,189 @@
+"""Tests of the PEM Monte Carlo study (SPEC section 10)."""
+import numpy as np
+import pytest
+from scipy import integrate
+from scipy.special import ndtr
+
+from profiles.psd_models import PRESET_RANGES, get_preset
+from psd_reference import montecarlo as mc
+from psd_reference.aircraft import load_aircraft
+from psd_reference.batch import BATCH_RESPONSES, batch_variances, condition_variances
+from psd_reference.pem import frequency_grid, input_csd, pem_response, pseudo_excitations
+from tests.canonical import SPEED_REF
+
+#: two-sided 99.9 % quantile of the standard normal: every statistical check below uses it
+Z999 = 3.2905
+COARSE = dict(band=(0.1, 30.0), df=0.1)
+
+
+def asymmetric_aircraft():
+    """Unequal mains and offsets: the roll mode couples, so every rank-2 term is exercised."""
+    return load_aircraft().replace(a=2.6, b=3.0, Kl=9.0e5, Cl=6.0e5, kl=2.5e6, cl=5.0e3, ml=1100.0)
+
+
+@pytest.mark.parametrize("group", list(mc.STRUCTURAL_GROUPS))
+def test_one_at_a_time_fast_path_equals_full_solve(group):
+    ac = asymmetric_aircraft()
+    freq = frequency_grid((0.2, 25.0), 0.05)
+    P = pseudo_excitations(input_csd(ac, get_preset("cement-china"), freq, SPEED_REF), "cholesky")
+    t = np.array([-0.2, -0.03, 0.0, 0.07, 0.2])
+    fast = mc._one_at_a_time_variances(ac, group, t, freq, P)
+    table = mc._scaled_table(ac, {group: 1.0 + t}, t.size)
+    ref = batch_variances(table, (ac.a, ac.b, ac.d, ac.e, ac.xp), freq, P)
+    np.testing.assert_allclose(fast, ref, rtol=1e-11)
+
+
+def test_fast_path_against_pem_response_for_one_sample():
+    ac = asymmetric_aircraft()
+    road = get_preset("asphalt-china")
+    freq = frequency_grid((0.1, 30.0), 0.05)
+    P = pseudo_excitations(input_csd(ac, road, freq, SPEED_REF), "cholesky")
+    fast = mc._one_at_a_time_variances(ac, "kmain", np.array([0.1]), freq, P)[0]
+    ref = pem_response(ac.replace(kr=ac.kr * 1.1, kl=ac.kl * 1.1), road, SPEED_REF, df=0.05)
+    expect = [ref.variance["MGDLC_R" if k == "MGDLC" else k] for k in BATCH_RESPONSES]
+    np.testing.assert_allclose(fast, expect, rtol=1e-10)
+
+
+def test_zero_cov_gives_zero_coefficients_and_the_nominal_variance():
+    ac = load_aircraft()
+    r = mc.monte_carlo_study(ac, samples=6, seed=1, cov=0.0, random_roughness=False, **COARSE)
+    assert r.cases == mc.GROUPS
+    assert np.all(r.cov == 0.0)
+    assert np.all(r.cov_stderr == 0.0)
+    nominal = condition_variances(ac, get_preset("asphalt-china"), SPEED_REF, df=0.1)
+    np.testing.assert_allclose(r.nominal_variance, [nominal[k] for k in BATCH_RESPONSES], rtol=1e-12)
+    np.testing.assert_allclose(r.mean_variance, np.broadcast_to(r.nominal_variance, r.mean_variance.shape),
+                               rtol=1e-12)
+
+
+def _truncated_power_moments(cov, k, trunc, orders=(1, 2, 3, 4)):
+    """E[((1 + cov z)^k)^j] for z standard normal truncated to [-trunc, trunc] (numerical quadrature)."""
+    mass = ndtr(trunc) - ndtr(-trunc)
+    pdf = lambda z: np.exp(-z * z / 2) / np.sqrt(2 * np.pi) / mass  # noqa: E731
+    return [integrate.quad(lambda z: (1 + cov * z) ** (k * j) * pdf(z), -trunc, trunc, epsabs=0,
+                           epsrel=1e-13)[0] for j in orders]
+
+
+def _cov_and_stderr_from_raw(m1, m2, m3, m4, n):
+    """Exact CoV of a distribution and the delta-method standard error of its N-sample estimate."""
+    var = m2 - m1**2
+    mu3 = m3 - 3 * m1 * m2 + 2 * m1**3
+    mu4 = m4 - 4 * m1 * m3 + 6 * m1**2 * m2 - 3 * m1**4
+    se2 = ((mu4 - var**2) / (4 * var * m1**2) - mu3 / m1**3 + var**2 / m1**4) / n
+    return np.sqrt(var) / m1, np.sqrt(se2)
+
+
+@pytest.mark.parametrize("power", [1, 2, -2, 4])
+def test_estimator_on_a_power_of_one_truncated_normal_parameter(power):
+    """q = f^k of the study's draws f = 1 + 0.05 z: closed-form CoV, tolerance = 3.29 standard errors."""
+    n = 20000
+    f = 1.0 + mc.DEFAULT_COV * mc.truncated_normal(np.random.default_rng(11), n, mc.DEFAULT_TRUNCATION)
+    exact, se = _cov_and_stderr_from_raw(*_truncated_power_moments(mc.DEFAULT_COV, power, 4.0), n)
+    est = mc.coefficient_of_variation(f**power)
+    assert abs(est - exact) < Z999 * se, (est, exact, se)
+    # the plug-in standard error agrees with the exact one to first order
+    assert mc.cov_standard_error(f**power) == pytest.approx(se, rel=0.05)
+
+
+def test_truncated_normal_is_truncated_and_seeded():
+    z = mc.truncated_normal(np.random.default_rng(5), 200000, 1.5)
+    assert np.all(np.abs(z) <= 1.5)
+    # std of a N(0,1) truncated at 1.5: 1 - 2*1.5*phi(1.5)/(2 Phi(1.5) - 1), 99.9 % band of its estimate
+    phi = np.exp(-1.125) / np.sqrt(2 * np.pi)
+    var = 1 - 2 * 1.5 * phi / (2 * ndtr(1.5) - 1)
+    m4 = 3 - (2 * 1.5**3 * phi + 3 * 2 * 1.5 * phi) / (2 * ndtr(1.5) - 1)  # E z^4, truncated
+    assert abs(z.var() - var) < Z999 * np.sqrt((m4 - var**2) / z.size)
+    np.testing.assert_array_equal(z[:10], mc.truncated_normal(np.random.default_rng(5), 10, 1.5))
+    with pytest.raises(ValueError, match="truncation"):
+        mc.truncated_normal(np.random.default_rng(0), 3, 0.0)
+
+
+def test_roughness_level_is_an_exact_power_law_of_the_variance():
+    """Every variance is proportional to the roughness coefficient C (SPEC section 6, Gd linear in C).
+
+    With only C drawn (uniform on [lo, hi]) the CoV of every response equals the CoV of the drawn C to
+    rounding, and that matches the uniform law's (hi - lo)/(sqrt(3) (hi + lo)) within 3.29 standard errors.
+    """
+    n = 400
+    r = mc.monte_carlo_study(load_aircraft(), samples=n, seed=3, random_roughness=True, roughness_params=("C",),
+                             cases=("roughness",), **COARSE)
+    C = r.roughness_values["roughness"]["C"]
+    np.testing.assert_allclose(r.cov[0], mc.coefficient_of_variation(C), rtol=1e-10)
+    np.testing.assert_allclose(r.variance[0] / C[:, None], np.broadcast_to(r.variance[0, :1] / C[0], (n, 4)),
+                               rtol=1e-10)
+    lo, hi = PRESET_RANGES["asphalt-china"]["C"]
+    m = (lo + hi) / 2
+    var, mu4 = (hi - lo) ** 2 / 12, (hi - lo) ** 4 / 80
+    se = np.sqrt(((mu4 - var**2) / (4 * var * m**2) + var**2 / m**4) / n)
+    assert abs(r.cov[0, 0] - np.sqrt(var) / m) < Z999 * se
+    assert np.all((C >= lo) & (C <= hi))
+
+
+def test_roll_inertia_moves_only_the_mains_of_a_symmetric_aircraft():
+    """With a = b and equal mains the roll mode decouples: Ir changes MGDLC, not CGA, PSA, NGDLC."""
+    r = mc.monte_carlo_study(load_aircraft(), samples=20, seed=2, cases=("Ir",), **COARSE)
+    assert np.all(r.cov[0, :3] < 1e-12)
+    assert r.cov[0, 3] > 1e-4
+    r = mc.monte_carlo_study(asymmetric_aircraft(), samples=20, seed=2, cases=("Ir",), **COARSE)
+    assert np.all(r.cov[0] > 1e-5)
+
+
+def test_same_seed_same_table_other_seed_other_table():
+    ac = load_aircraft()
+    kw = dict(samples=12, random_roughness=True, **COARSE)
+    a = mc.monte_carlo_study(ac, seed=7, **kw)
+    b = mc.monte_carlo_study(ac, seed=7, **kw)
+    c = mc.monte_carlo_study(ac, seed=8, **kw)
+    np.testing.assert_array_equal(a.variance, b.variance)
+    assert a.cov_table() == b.cov_table()
+    moved = a.cov > 1e-10  # Ir does not move CGA, PSA, NGDLC of the symmetric aircraft at all
+    assert np.all(a.cov[moved] != c.cov[moved])
+    # a case's draws do not depend on which other cases run
+    d = mc.monte_carlo_study(ac, seed=7, cases=("Cmain", "roughness"), **kw)
+    np.testing.assert_array_equal(d.variance, a.variance[[a.cases.index("Cmain"), a.cases.index("roughness")]])
+
+
+def test_worker_count_does_not_change_the_table():
+    ac = load_aircraft()
+    kw = dict(samples=2 * mc.BLOCK + 3, seed=4, cases=("all", "Kmain", "kn"), **COARSE)
+    one = mc.monte_carlo_study(ac, workers=1, **kw)
+    two = mc.monte_carlo_study(ac, workers=2, **kw)
+    np.testing.assert_array_equal(one.variance, two.variance)
+    assert one.cov_table() == two.cov_table()
+
+
+def test_all_case_draws_every_group_and_mains_share_a_draw():
+    ac = load_aircraft()
+    seen = []
+    r = mc.monte_carlo_study(ac, samples=30, seed=9, cases=("all", "Kmain"), progress=seen.append, **COARSE)
+    assert set(r.factors["all"]) == set(mc.STRUCTURAL_GROUPS)
+    assert sum(seen) == 60
+    f = r.factors["all"]["Kmain"]
+    table = mc._scaled_table(ac, r.factors["all"], 30)
+    np.testing.assert_array_equal(table["Kr"], table["Kl"])
+    np.testing.assert_array_equal(table["Kr"], ac.Kr * f)
+    # all at once varies more than any single group
+    assert np.all(r.cov[0] > r.cov[1])
+
+
+def test_summary_has_the_cli_keys():
+    s = mc.monte_carlo_study(load_aircraft(), samples=3, seed=0, cases=("Ms", "all"), **COARSE).summary()
+    assert s["samples"] == 3 and s["seed"] == 0
+    assert set(s["cov"]) == {"Ms", "all"}
+    assert set(s["cov"]["Ms"]) == set(BATCH_RESPONSES)
+
+
+def test_errors():
+    ac = load_aircraft()
+    with pytest.raises(ValueError, match="at least 2 samples"):
+        mc.monte_carlo_study(ac, samples=1)
+    with pytest.raises(ValueError, match="unknown Monte Carlo case 'Mz'"):
+        mc.monte_carlo_study(ac, samples=3, cases=("Mz",), **COARSE)
+    with pytest.raises(ValueError, match="must be >= 0"):
+        mc.monte_carlo_study(ac, samples=3, cov=-0.1, **COARSE)
+    with pytest.raises(ValueError, match="random roughness needs a preset with ranges"):
+        mc.monte_carlo_study(ac, samples=3, pavement="iso-c", random_roughness=True, **COARSE)
+    with pytest.raises(ValueError, match="needs a roughness pavement"):
+        mc.monte_carlo_study(ac, samples=3, cases=("roughness",), **COARSE)
+    with pytest.raises(ValueError, match="workers"):
+        mc.monte_carlo_study(ac, samples=3, workers=0, **COARSE)
