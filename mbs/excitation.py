@@ -1,0 +1,194 @@
+"""Wheel inputs of a time-domain run: each wheel's track profile at the wheel's current position.
+
+A :class:`WheelExcitation` holds one C1 (cubic-spline) interpolant per profile track and which track each
+wheel (n, r, l) rolls on. The aircraft's CG is at runway position ``s`` (``s = 0`` at the start); wheel i is
+at ``x_start + s + x_i`` on the profile, ``x_i = +d`` (nose) or ``-e`` (mains), and ``x_start`` puts the main
+wheels on the profile's first station at ``s = 0`` (so the nose starts d + e ahead, and the mains see the
+nose's track (d + e)/v later when the tracks are equal).
+
+Sources: a profile synthesised on the fly from a PSD preset and a seed (:func:`synthesised`), or a
+measured profile replayed (:func:`measured`): one track for every wheel, or one column per wheel track.
+
+References
+----------
+SPEC.md sections 6 and 11.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.interpolate import CubicSpline
+
+from profiles.profile_io import Profile
+from profiles.synthesis import DEFAULT_BAND, DEFAULT_DX, DEFAULT_TAPER, cosine_taper, synthesize
+
+#: extra profile beyond the front wheel at the end of a run [m] (room for the last interpolation piece)
+LENGTH_MARGIN = 1.0
+
+
+class ProfileTooShortError(ValueError):
+    """The profile does not cover the distance the run needs; the message states both lengths."""
+
+
+def required_length(ac, distance: float) -> float:
+    """Profile length a run of CG travel ``distance`` [m] needs: distance + wheelbase (d + e)."""
+    return float(distance) + ac.d + ac.e
+
+
+@dataclass(frozen=True)
+class WheelExcitation:
+    """Ground elevation under each wheel as a function of the CG runway position s.
+
+    Attributes
+    ----------
+    profile : Profile
+        The tracks actually used (after any preprocessing), x [m], tracks [m].
+    wheel_tracks : (int, int, int)
+        Track index of the nose, right-main and left-main wheel.
+    wheel_x : (float, float, float)
+        Wheel positions relative to the CG, x forward [m].
+    x_start : float
+        Profile station under the CG at s = 0, minus the CG offset: wheel i is at ``x_start + s + x_i``.
+    provenance : dict
+        Where the profile came from and what was done to it.
+    contact_length : float or None
+        Tyre-enveloping length already applied to the tracks [m] (SPEC section 11).
+    """
+
+    profile: Profile
+    wheel_tracks: tuple
+    wheel_x: tuple
+    x_start: float
+    provenance: dict = field(default_factory=dict)
+    contact_length: float | None = None
+    _splines: tuple = field(default=(), repr=False, compare=False)
+
+    def __post_init__(self):
+        if not self._splines:
+            splines = tuple(CubicSpline(self.profile.x, tr) for tr in self.profile.tracks)
+            object.__setattr__(self, "_splines", splines)
+
+    @property
+    def available_distance(self) -> float:
+        """CG travel the profile covers [m]."""
+        return float(self.profile.x[-1] - (self.x_start + max(self.wheel_x)))
+
+    def check_distance(self, distance: float) -> None:
+        """Raise :class:`ProfileTooShortError` if the profile cannot carry a run of CG travel ``distance``."""
+        need = float(distance) + max(self.wheel_x) - min(self.wheel_x)
+        have = self.profile.length
+        if distance > self.available_distance + 1e-9:
+            raise ProfileTooShortError(
+                f"profile is too short: the run needs {need:.2f} m of profile (CG travel {distance:.2f} m + "
+                f"wheelbase {max(self.wheel_x) - min(self.wheel_x):.2f} m), the profile gives {have:.2f} m")
+
+    def wheel_positions(self, s) -> np.ndarray:
+        """Profile stations of the three wheels at CG positions s, shape (len(s), 3) [m]."""
+        s = np.atleast_1d(np.asarray(s, dtype=float))
+        return self.x_start + s[:, None] + np.asarray(self.wheel_x)[None, :]
+
+    def elevation(self, s, derivative: int = 0) -> np.ndarray:
+        """Elevation (or its ``derivative``-th derivative along x) under each wheel, shape (len(s), 3)."""
+        x = self.wheel_positions(s)
+        return np.column_stack([self._splines[j](x[:, i], derivative)
+                                for i, j in enumerate(self.wheel_tracks)])
+
+    def time_inputs(self, s, v, a=None):
+        """Wheel inputs q [m], q' [m/s] (and q'' [m/s^2] if the acceleration a is given) at CG states s, v."""
+        v = np.atleast_1d(np.asarray(v, dtype=float))[:, None]
+        q = self.elevation(s)
+        slope = self.elevation(s, 1)
+        dq = slope * v
+        if a is None:
+            return q, dq
+        a = np.atleast_1d(np.asarray(a, dtype=float))[:, None]
+        return q, dq, self.elevation(s, 2) * v * v + slope * a
+
+
+def _moving_average(profile: Profile, contact_length: float) -> np.ndarray:
+    """Each track averaged over a window of length Lc centred on every station (exact for the spline).
+
+    The continuous moving average multiplies the PSD by ``sinc(n Lc)^2`` (SPEC section 11).
+    """
+    out = []
+    half = 0.5 * float(contact_length)
+    for tr in profile.tracks:
+        anti = CubicSpline(profile.x, tr).antiderivative()
+        out.append((anti(profile.x + half) - anti(profile.x - half)) / contact_length)
+    return np.array(out)
+
+
+def _finish(ac, profile: Profile, wheel_tracks, provenance: dict, contact_length) -> WheelExcitation:
+    if contact_length:
+        if not np.isfinite(contact_length) or contact_length <= 0:
+            raise ValueError(f"tyre contact length must be positive, got {contact_length!r}")
+        profile = profile.replace(tracks=_moving_average(profile, contact_length),
+                                  provenance_step={"step": "tyre envelope", "moving_average_m": contact_length})
+    x_start = float(profile.x[0]) + ac.e
+    return WheelExcitation(profile=profile, wheel_tracks=tuple(wheel_tracks), wheel_x=tuple(ac.wheel_x),
+                           x_start=x_start, provenance=provenance, contact_length=contact_length or None)
+
+
+def synthesised(ac, model, distance: float, seed=1, dx: float = DEFAULT_DX, band=DEFAULT_BAND,
+                coherence: str = "isotropic", amplitudes: str = "random-phase",
+                taper_length: float = DEFAULT_TAPER, contact_length: float | None = None) -> WheelExcitation:
+    """Synthesise the three wheel tracks (y = 0, +b, -a) for a run of CG travel ``distance`` [m].
+
+    Parameters follow :func:`profiles.synthesis.synthesize` (SPEC section 11 defaults: band 0.01-10
+    cycles/m, dx 0.05 m, random-phase amplitudes, isotropic coherence, 50 m cosine taper).
+    """
+    length = required_length(ac, distance) + LENGTH_MARGIN
+    length = max(length, 2.0 * taper_length + LENGTH_MARGIN)
+    prof = synthesize(model, ac.wheel_y, length=length, dx=dx, band=band, seed=seed, amplitudes=amplitudes,
+                      coherence=coherence, taper_length=taper_length)
+    prov = {"source": "synthesised", **prof.provenance}
+    exc = _finish(ac, prof, (0, 1, 2), prov, contact_length)
+    exc.check_distance(distance)
+    return exc
+
+
+def measured(ac, profile: Profile, distance: float, highpass_wavelength: float | None = None,
+             taper_length: float = DEFAULT_TAPER, contact_length: float | None = None) -> WheelExcitation:
+    """Replay a measured profile: one track for all wheels (with the wheelbase lag), or one per wheel.
+
+    Before use every track is detrended (least-squares line), optionally high-passed (zero-phase
+    Butterworth, 4th order, at ``highpass_wavelength`` [m]) and tapered in over ``taper_length`` (or,
+    without a taper, shifted to start at 0), so that the run starts at static equilibrium. A profile of 3 tracks is
+    taken as (nose/centre, right, left); any other number of tracks other than 1 is an error.
+
+    Raises
+    ------
+    ProfileTooShortError
+        With the length required and given.
+    ValueError
+        For a track count other than 1 or 3.
+    """
+    from scipy import signal
+
+    ntr = profile.ntracks
+    if ntr == 1:
+        wheel_tracks = (0, 0, 0)
+    elif ntr == 3:
+        wheel_tracks = (0, 1, 2)
+    else:
+        raise ValueError(f"a replayed profile needs 1 track (used by every wheel) or 3 (nose, right, left), "
+                         f"got {ntr}")
+    exc_probe = WheelExcitation(profile=profile, wheel_tracks=wheel_tracks, wheel_x=tuple(ac.wheel_x),
+                                x_start=float(profile.x[0]) + ac.e)
+    exc_probe.check_distance(distance)
+    tracks = signal.detrend(np.asarray(profile.tracks), axis=1, type="linear")
+    steps = [{"step": "detrend", "type": "linear"}]
+    if highpass_wavelength:
+        sos = signal.butter(4, 1.0 / highpass_wavelength, btype="highpass", fs=1.0 / profile.dx, output="sos")
+        tracks = signal.sosfiltfilt(sos, tracks, axis=1)
+        steps.append({"step": "highpass", "cutoff_wavelength_m": highpass_wavelength, "order": 4})
+    if taper_length > 0:
+        tracks = tracks * cosine_taper(profile.x, taper_length)
+        steps.append({"step": "taper", "length_m": taper_length})
+    else:
+        tracks = tracks - tracks[:, :1]  # start on the level of the first station
+        steps.append({"step": "offset", "to": "first station"})
+    prof = profile.replace(tracks=tracks, provenance_step={"step": "replay preprocessing", "steps": steps})
+    prov = {"source": "measured", **profile.provenance, "preprocessing": steps}
+    return _finish(ac, prof, wheel_tracks, prov, contact_length)

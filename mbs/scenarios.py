@@ -1,0 +1,182 @@
+"""Speed histories of time-domain runs: constant-speed taxi, takeoff, landing, and v(t) from a file.
+
+A :class:`Scenario` gives the CG runway position s(t) [m], speed v(t) [m/s] and acceleration a(t) [m/s^2]
+on any time grid, the mass case of the aircraft, and the lift at the CG (SPEC section 9):
+``F_L = 0.5 rho_air S_w CL v^2`` with rho_air = 1.225 kg/m^3, S_w = 124.6 m^2, CL = 0.4 on the takeoff roll,
+0.1 on the landing roll (spoilers out) and 0 when taxiing.
+
+References
+----------
+SPEC.md section 9 (uniformly accelerated motion, lift) and section 11.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+RHO_AIR = 1.225  # [kg/m^3]
+WING_AREA = 124.6  # [m^2]
+CL_TAKEOFF = 0.4
+CL_LANDING = 0.1
+CL_TAXI = 0.0
+TAKEOFF_ACCEL = 1.04  # [m/s^2]
+TAKEOFF_DISTANCE = 2500.0  # [m]
+LANDING_SPEED = 220.0 / 3.6  # [m/s]
+LANDING_DECEL = 1.86  # [m/s^2]
+#: a landing run ends when the speed has fallen to this [m/s] (the PSD of a standing aircraft is empty)
+LANDING_END_SPEED = 1.0
+SCENARIOS = ("taxi", "takeoff", "landing", "speed-file")
+
+
+def lift_force(speed, cl: float):
+    """Lift at the CG [N] at ground speed ``speed`` [m/s] (SPEC section 9, still air)."""
+    v = np.asarray(speed, dtype=float)
+    return 0.5 * RHO_AIR * WING_AREA * cl * v * v
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A speed history over ``duration`` seconds.
+
+    Kinds: ``constant`` (v0), ``uniform`` (v = v0 + a t, SPEC section 9) and ``table`` (piecewise-linear
+    v(t) through the points ``table_t``, ``table_v``; s is its exact integral).
+    """
+
+    name: str
+    kind: str
+    duration: float
+    mass_case: str
+    cl: float
+    v0: float = 0.0
+    accel: float = 0.0
+    table_t: np.ndarray | None = field(default=None, repr=False)
+    table_v: np.ndarray | None = field(default=None, repr=False)
+    source: str | None = None
+
+    def __post_init__(self):
+        if not (math.isfinite(self.duration) and self.duration > 0):
+            raise ValueError(f"scenario duration must be positive, got {self.duration!r}")
+
+    def kinematics(self, t):
+        """CG position s [m], speed v [m/s] and acceleration a [m/s^2] at times t [s]."""
+        t = np.asarray(t, dtype=float)
+        if self.kind == "constant":
+            return self.v0 * t, np.full_like(t, self.v0), np.zeros_like(t)
+        if self.kind == "uniform":
+            return self.v0 * t + 0.5 * self.accel * t * t, self.v0 + self.accel * t, np.full_like(t, self.accel)
+        tt, vv = self.table_t, self.table_v
+        v = np.interp(t, tt, vv)
+        slopes = np.diff(vv) / np.diff(tt)
+        idx = np.clip(np.searchsorted(tt, t, side="right") - 1, 0, tt.size - 2)
+        s_nodes = np.concatenate([[0.0], np.cumsum(0.5 * (vv[1:] + vv[:-1]) * np.diff(tt))])
+        tau = t - tt[idx]
+        s = s_nodes[idx] + vv[idx] * tau + 0.5 * slopes[idx] * tau * tau
+        a = slopes[idx]
+        return s, v, a
+
+    @property
+    def distance(self) -> float:
+        """CG travel over the run [m]."""
+        return float(self.kinematics(np.array([self.duration]))[0][0])
+
+    def lift(self, t):
+        """Lift at the CG [N] at times t."""
+        return lift_force(self.kinematics(t)[1], self.cl)
+
+    @property
+    def reference_speed(self) -> float | None:
+        """The constant speed of a taxi run [m/s] (None for a varying speed)."""
+        return self.v0 if self.kind == "constant" else None
+
+    def describe(self) -> dict:
+        out = {"name": self.name, "kind": self.kind, "duration_s": self.duration, "mass_case": self.mass_case,
+               "lift_coefficient": self.cl, "distance_m": self.distance}
+        if self.kind in ("constant", "uniform"):
+            out["v0_mps"] = self.v0
+            out["accel_mps2"] = self.accel
+        if self.source:
+            out["source"] = self.source
+        return out
+
+
+def taxi(speed: float, duration: float = 120.0, mass_case: str = "taxi", cl: float = CL_TAXI) -> Scenario:
+    """Constant-speed taxi at ``speed`` [m/s] for ``duration`` [s]."""
+    if not (math.isfinite(speed) and speed > 0):
+        raise ValueError(f"taxi speed must be positive, got {speed!r}")
+    return Scenario(name="taxi", kind="constant", duration=float(duration), mass_case=mass_case, cl=cl,
+                    v0=float(speed))
+
+
+def takeoff(duration: float | None = None) -> Scenario:
+    """Takeoff roll from rest at +1.04 m/s^2; default duration: until 2500 m (v = 260 km/h there)."""
+    t_end = math.sqrt(2.0 * TAKEOFF_DISTANCE / TAKEOFF_ACCEL)
+    return Scenario(name="takeoff", kind="uniform", duration=float(duration or t_end), mass_case="takeoff",
+                    cl=CL_TAKEOFF, v0=0.0, accel=TAKEOFF_ACCEL)
+
+
+def landing(duration: float | None = None) -> Scenario:
+    """Landing roll from 220 km/h at -1.86 m/s^2; default duration: until the speed is 1 m/s (~1000 m)."""
+    t_stop = (LANDING_SPEED - LANDING_END_SPEED) / LANDING_DECEL
+    if duration is not None and duration > LANDING_SPEED / LANDING_DECEL:
+        raise ValueError(f"a landing roll stops after {LANDING_SPEED / LANDING_DECEL:.1f} s; "
+                         f"duration {duration:g} s is longer")
+    return Scenario(name="landing", kind="uniform", duration=float(duration or t_stop), mass_case="landing",
+                    cl=CL_LANDING, v0=LANDING_SPEED, accel=-LANDING_DECEL)
+
+
+def read_speed_history(path) -> tuple:
+    """Read a speed history: two columns t [s], v [m/s] (comma or whitespace separated, '#' comments).
+
+    Raises
+    ------
+    ValueError
+        Naming the file: unreadable, fewer than 2 rows, times not strictly increasing from 0 or later,
+        negative or non-finite speeds.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read speed history: {exc.strerror or exc}") from None
+    rows = []
+    for k, line in enumerate(text.splitlines(), 1):
+        line = line.split("#", 1)[0].strip()
+        if not line:
+            continue
+        parts = line.replace(",", " ").split()
+        try:
+            vals = [float(p) for p in parts]
+        except ValueError:
+            if not rows:  # a header line
+                continue
+            raise ValueError(f"{path}:{k}: expected two numbers (t [s], v [m/s]), got {line!r}") from None
+        if len(vals) != 2:
+            raise ValueError(f"{path}:{k}: expected two columns (t [s], v [m/s]), got {len(vals)}")
+        rows.append(vals)
+    if len(rows) < 2:
+        raise ValueError(f"{path}: a speed history needs at least 2 rows (t [s], v [m/s]), got {len(rows)}")
+    data = np.array(rows)
+    t, v = data[:, 0], data[:, 1]
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(v))):
+        raise ValueError(f"{path}: times and speeds must be finite")
+    if np.any(np.diff(t) <= 0):
+        raise ValueError(f"{path}: times must be strictly increasing")
+    if np.any(v < 0):
+        raise ValueError(f"{path}: speeds must be >= 0 m/s (row {int(np.argmax(v < 0)) + 1})")
+    return t, v
+
+
+def from_speed_history(path, duration: float | None = None, mass_case: str = "taxi",
+                       cl: float = CL_TAXI) -> Scenario:
+    """Scenario following the (t, v) table of a file, from t = 0 (the table is shifted to start there)."""
+    t, v = read_speed_history(path)
+    t = t - t[0]
+    if duration is None:
+        duration = float(t[-1])
+    if duration > t[-1] + 1e-9:
+        raise ValueError(f"{path}: speed history covers {t[-1]:g} s, the run needs {duration:g} s")
+    return Scenario(name="speed-file", kind="table", duration=float(duration), mass_case=mass_case, cl=cl,
+                    table_t=t, table_v=v, source=str(path))

@@ -1,0 +1,436 @@
+"""Time-domain runs of the Exudyn aircraft: drive the model along a scenario, collect and reduce outputs.
+
+How the road is fed (EXUDYN_NOTES: run time is set by how often Python is entered): the wheel inputs q and
+q' are computed in numpy on the step grid, turned into one cubic Hermite piece per step, and a PreStep
+function hands the 13 numbers of the next piece to the tyres' symbolic functions (one Python entry per
+step, no Python in the force evaluations). The explicit RK4 stages therefore see the C1 input exactly
+as tabulated, and the output samples are the profile's spline values themselves.
+
+Outputs (SPEC section 3) are formed from what the model computed at each output instant: strut forces and
+geometry from connector sensors, tyre forces from the tyre connectors, and the accelerations from Newton's
+equations of SPEC section 2 with those forces: ``CGA = (sum Fz_i + F_L)/Ms - g`` (exact for the rigid body's
+heave) and ``theta'' = (d Fn - e Fr - e Fl)/Ip`` (small-angle pitch), ``PSA = CGA + xp theta''``. This
+avoids Exudyn's extra end-of-step acceleration evaluation (a fifth force evaluation per RK4 step).
+
+References
+----------
+SPEC.md sections 3, 9, 11; EXUDYN_NOTES.md.
+"""
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy import signal, stats
+
+from psd_reference.aircraft import G, static_loads
+from psd_reference.linear_model import MAIN_RESPONSES, response_key
+
+from .model import GEAR_NAMES, STRUT_LENGTH, build_model, theta_from_exudyn, phi_from_exudyn
+
+#: default output interval [s]
+OUTPUT_DT = 1e-3
+#: RK4 step at the reference speed [s]: 0.5 ms keeps max |delta CGA| near 0.2 % of the peak at 100 km/h
+#: (measured against 1/8 of the step); at 1 ms the quadratic strut dampers' tangent damping makes it ~2.5 %
+REFERENCE_STEP = 5e-4
+REFERENCE_SPEED = 100.0 / 3.6
+#: statistics skip the lead-in: the first 10 s or 50 m, whichever is longer (SPEC section 11)
+LEAD_IN_S = 10.0
+LEAD_IN_M = 50.0
+PEM_BAND_HZ = (0.1, 30.0)
+WELCH_SEGMENT_S = 20.0
+
+SERIES = ("CGA", "PSA", "NGDLC", "MGDLC_R", "MGDLC_L",
+          "stroke_n", "stroke_r", "stroke_l", "stroke_vel_n", "stroke_vel_r", "stroke_vel_l",
+          "strut_force_n", "strut_force_r", "strut_force_l", "tyre_force_n", "tyre_force_r", "tyre_force_l",
+          "tyre_deflection_n", "tyre_deflection_r", "tyre_deflection_l", "zs", "theta", "phi")
+SERIES_UNITS = {"CGA": "m/s^2", "PSA": "m/s^2", "NGDLC": "-", "MGDLC_R": "-", "MGDLC_L": "-",
+                **{f"stroke_{g}": "m" for g in GEAR_NAMES}, **{f"stroke_vel_{g}": "m/s" for g in GEAR_NAMES},
+                **{f"strut_force_{g}": "N" for g in GEAR_NAMES}, **{f"tyre_force_{g}": "N" for g in GEAR_NAMES},
+                **{f"tyre_deflection_{g}": "m" for g in GEAR_NAMES},
+                "zs": "m", "theta": "rad", "phi": "rad"}
+
+
+class SimulationError(RuntimeError):
+    """The solver failed or diverged; the message gives the simulated time reached and a hint."""
+
+    def __init__(self, message: str, t_reached: float):
+        super().__init__(message)
+        self.t_reached = t_reached
+
+
+def default_step(max_speed: float, output_dt: float = OUTPUT_DT) -> float:
+    """RK4 step [s]: 0.5 ms at 100 km/h, shorter in proportion above it, dividing ``output_dt`` evenly.
+
+    The stiffest part of the model is the quadratic strut damper (tangent ``2 C |u|``), whose stroke rates
+    grow with the ground speed, and the input's content reaches ``v * 10 cycles/m``.
+    """
+    target = REFERENCE_STEP * min(1.0, REFERENCE_SPEED / max(float(max_speed), 1e-9))
+    ratio = max(1, math.ceil(output_dt / target - 1e-9))
+    return output_dt / ratio
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """A time-domain run, sampled every ``output_dt``.
+
+    Attributes
+    ----------
+    t, s, v : ndarray [s], [m], [m/s]
+        Time, CG runway position and speed.
+    q, dq : ndarray (nt, 3) [m], [m/s]
+        Wheel inputs actually applied (n, r, l) and their rates.
+    series : dict name -> ndarray
+        Every name of SERIES (units in SERIES_UNITS).
+    liftoff_events : dict gear -> int
+        Onsets of a zero tyre deflection: the wheel leaves the ground (in linear mode the tyre then pulls).
+    zero_force_events : dict gear -> int
+        Onsets of a zero tyre force while the tyre is still deflected (the damping term ``c y'`` cancels the
+        spring term, SPEC section 5's clip): not a lift-off.
+    stats_start : float
+        Start of the statistics window [s] (after the lead-in).
+    timing : dict
+        ``build_s``, ``solve_s``, ``post_s`` wall times [s].
+    settings : dict
+        mode, step, output_dt, solver, scenario description, excitation provenance.
+    """
+
+    t: np.ndarray
+    s: np.ndarray
+    v: np.ndarray
+    q: np.ndarray
+    dq: np.ndarray
+    series: dict
+    liftoff_events: dict
+    zero_force_events: dict
+    stats_start: float
+    timing: dict
+    settings: dict = field(default_factory=dict)
+
+    @property
+    def liftoff_total(self) -> int:
+        return int(sum(self.liftoff_events.values()))
+
+
+def hermite_pieces(t, q, dq) -> np.ndarray:
+    """Rows [t0, c0..c3 (n), c0..c3 (r), c0..c3 (l)] of the cubic Hermite piece of every interval.
+
+    On ``[t_k, t_k+1]`` with ``tau = t - t_k``: ``q = c0 + c1 tau + c2 tau^2 + c3 tau^3`` matching q and q' at
+    both ends, so consecutive pieces join with continuous value and slope (C1).
+    """
+    h = np.diff(t)[:, None]
+    q0, q1, d0, d1 = q[:-1], q[1:], dq[:-1], dq[1:]
+    c2 = (3.0 * (q1 - q0) - (2.0 * d0 + d1) * h) / h**2
+    c3 = (2.0 * (q0 - q1) + (d0 + d1) * h) / h**3
+    coef = np.stack([q0, d0, c2, c3], axis=2).reshape(len(h), 12)
+    return np.column_stack([t[:-1], coef])
+
+
+def _row_setter(setters):
+    """A function setting the 13 road variables from one row, unrolled (saves ~1 us per step)."""
+    names = [f"s{i}" for i in range(len(setters))]
+    src = "def set_row(r):\n    " + ", ".join(f"a{i}" for i in range(len(setters))) + " = r\n"
+    src += "".join(f"    {n}(a{i})\n" for i, n in enumerate(names))
+    ns = dict(zip(names, setters))
+    exec(src, ns)  # noqa: S102 - generated from a fixed template
+    return ns["set_row"]
+
+
+def _lead_in_time(scenario) -> float:
+    """Start of the statistics window: max(10 s, time at 50 m)."""
+    t = np.linspace(0.0, scenario.duration, 20001)
+    s = scenario.kinematics(t)[0]
+    idx = np.searchsorted(s, LEAD_IN_M)
+    t50 = t[min(idx, t.size - 1)]
+    return float(min(max(LEAD_IN_S, t50), scenario.duration))
+
+
+def count_onsets(flag) -> int:
+    """Number of False -> True transitions in a boolean record (an onset at the first sample counts)."""
+    flag = np.asarray(flag, dtype=bool)
+    if flag.size == 0:
+        return 0
+    return int(flag[0]) + int(np.count_nonzero(flag[1:] & ~flag[:-1]))
+
+
+def run(ac, scenario, excitation, mode: str = "nonlinear", laws=None, step: float | None = None,
+        output_dt: float = OUTPUT_DT, progress=None, progress_every: int = 2000) -> RunResult:
+    """Simulate a scenario on an excitation.
+
+    Parameters
+    ----------
+    ac : Aircraft
+        At the scenario's mass case.
+    scenario : mbs.scenarios.Scenario
+    excitation : mbs.excitation.WheelExcitation
+    mode : {"nonlinear", "linear"}
+    laws : gear laws (n, r, l), optional (default: the aircraft file's)
+    step : float, optional
+        RK4 step [s]; must divide ``output_dt``; default :func:`default_step` of the highest speed.
+    output_dt : float
+        Output interval [s].
+    progress : callable(done_steps, total_steps), optional
+        Called every ``progress_every`` steps from the PreStep function.
+
+    Raises
+    ------
+    mbs.excitation.ProfileTooShortError
+        If the profile does not cover the run.
+    SimulationError
+        If the solver fails or the state stops being finite.
+    """
+    import exudyn as exu
+
+    t_wall = time.perf_counter()
+    duration = float(scenario.duration)
+    tt = np.linspace(0.0, duration, 2001)
+    vmax = float(np.max(scenario.kinematics(tt)[1]))
+    if step is None:
+        step = default_step(vmax, output_dt)
+    ratio = output_dt / step
+    if not (math.isfinite(step) and step > 0) or abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
+        raise ValueError(f"step {step:g} s must divide the output interval {output_dt:g} s evenly")
+    ratio = int(round(ratio))
+    nsteps = int(round(duration / step))
+    if abs(nsteps * step - duration) > 1e-9 * duration or nsteps % ratio:
+        raise ValueError(f"duration {duration:g} s must be a whole number of output intervals ({output_dt:g} s)")
+    excitation.check_distance(scenario.distance)
+
+    # inputs on the step grid
+    t_grid = step * np.arange(nsteps + 1)
+    s_grid, v_grid, _ = scenario.kinematics(t_grid)
+    q_grid, dq_grid = excitation.time_inputs(s_grid, v_grid)
+    rows = hermite_pieces(t_grid, q_grid, dq_grid).tolist()
+    lift_grid = scenario.lift(t_grid + 0.5 * step) if scenario.cl else None
+    lift0 = float(scenario.lift(np.array([0.0]))[0]) if scenario.cl else 0.0
+
+    model = build_model(ac, mode, laws=laws, lift=lift0, road=q_grid[0], road_velocity=dq_grid[0], sensors=False)
+    mbs = model.mbs
+    _add_run_sensors(model, exu)
+    mbs.Assemble()
+    set_row = _row_setter(model.road.setters)
+    set_row(rows[0])
+    t_build = time.perf_counter() - t_wall
+
+    inv_h = 1.0 / step
+    state = {"t": 0.0}
+    lift_list = lift_grid.tolist() if lift_grid is not None else None
+    lift_load = model.loads["lift"]
+    SLP = mbs.SetLoadParameter
+    every = max(1, int(progress_every))
+
+    def prestep(mbs_, t):
+        k = int(t * inv_h + 0.5) - 1  # PreStep receives the time at the END of the coming step
+        state["t"] = t - step
+        if k >= nsteps:
+            return True
+        set_row(rows[k])
+        if lift_list is not None:
+            SLP(lift_load, "loadVector", [0.0, 0.0, lift_list[k]])
+        if progress is not None and k % every == 0:
+            progress(k, nsteps)
+        return True
+
+    mbs.SetPreStepUserFunction(prestep)
+    ss = exu.SimulationSettings()
+    ti = ss.timeIntegration
+    ti.numberOfSteps = nsteps
+    ti.endTime = duration
+    ti.verboseMode = 0
+    ti.explicit.computeEndOfStepAccelerations = False
+    ss.solution.file.write = False
+    ss.solution.sensors.writePeriod = output_dt
+    ss.displayComputationTime = False
+    ss.displayStatistics = False
+    t0 = time.perf_counter()
+    failure = None
+    try:
+        exu.SuppressWarnings(True)
+        ok = mbs.SolveDynamic(ss, solverType=exu.DynamicSolverType.RK44)
+        if ok is False:
+            failure = "the solver stopped"
+    except Exception as exc:  # Exudyn raises its own error types from C++
+        failure = f"the solver raised {type(exc).__name__}: {str(exc).strip().splitlines()[0] if str(exc) else ''}"
+    finally:
+        exu.SuppressWarnings(False)
+    t_solve = time.perf_counter() - t0
+    if progress is not None:
+        progress(nsteps, nsteps)
+    if failure:
+        raise SimulationError(f"{failure} at t = {state['t']:.4f} s of {duration:g} s; "
+                              f"{_hint(step, mode)}", state["t"])
+
+    t1 = time.perf_counter()
+    result = _collect(model, scenario, excitation, t_grid[::ratio], s_grid[::ratio], v_grid[::ratio],
+                      q_grid[::ratio], dq_grid[::ratio], step, output_dt, mode)
+    t_post = time.perf_counter() - t1
+    timing = {"build_s": t_build, "solve_s": t_solve, "post_s": t_post}
+    return RunResult(**{**result, "timing": timing})
+
+
+def _hint(step, mode) -> str:
+    return (f"try a smaller step (--step, now {step:g} s) or a smoother/lower roughness profile"
+            + ("" if mode == "linear" else "; a harsh input can also drive the quadratic strut dampers stiff"))
+
+
+def _add_run_sensors(model, exu) -> None:
+    """Connector sensors the outputs are formed from (stored internally, no files)."""
+    import exudyn.itemInterface as ei
+    mbs = model.mbs
+    ovt = exu.OutputVariableType
+    sens = {}
+
+    def add(name, obj, var):
+        sens[name] = mbs.AddSensor(ei.SensorObject(objectNumber=obj, writeToFile=False, storeInternal=True,
+                                                   outputVariableType=var))
+
+    for g, o_s, o_t in zip(GEAR_NAMES, model.objects["struts"], model.objects["tyres"]):
+        add(f"strut_f_{g}", o_s, ovt.ForceLocal)
+        add(f"strut_d_{g}", o_s, ovt.Displacement)
+        add(f"strut_v_{g}", o_s, ovt.Velocity)
+        add(f"tyre_f_{g}", o_t, ovt.Force)
+        add(f"tyre_d_{g}", o_t, ovt.Displacement)
+        add(f"tyre_v_{g}", o_t, ovt.Velocity)
+    sens["air_q"] = mbs.AddSensor(ei.SensorNode(nodeNumber=model.nodes["airframe"], writeToFile=False,
+                                                storeInternal=True, outputVariableType=ovt.Coordinates))
+    model.sensors.update(sens)
+
+
+def _collect(model, scenario, excitation, t, s, v, q, dq, step, output_dt, mode) -> dict:
+    mbs = model.mbs
+    ac = model.ac
+    nt = t.size
+
+    def data(name, cols=None):
+        d = mbs.GetSensorStoredData(model.sensors[name])
+        if d.shape[0] != nt:
+            raise SimulationError(f"sensor {name} holds {d.shape[0]} samples, expected {nt}",
+                                  float(d[-1, 0]) if d.size else 0.0)
+        return d[:, 1:] if cols is None else d[:, cols]
+
+    out = {}
+    fz = []
+    for i, g in enumerate(GEAR_NAMES):
+        f_local = data(f"strut_f_{g}", 1)  # tension positive
+        dp = data(f"strut_d_{g}")  # wheel point minus attachment point
+        dv = data(f"strut_v_{g}")
+        length = np.sqrt(np.sum(dp * dp, axis=1))
+        force = -f_local  # compression force of the strut
+        out[f"strut_force_{g}"] = force
+        out[f"stroke_{g}"] = STRUT_LENGTH - length
+        out[f"stroke_vel_{g}"] = -np.sum(dp * dv, axis=1) / length
+        fz.append(force * (-dp[:, 2] / length))  # vertical push on the airframe
+        out[f"tyre_force_{g}"] = -data(f"tyre_f_{g}", 1)
+        # tyre deflection (compression) from the undeformed tyre: Wt/k + q - z
+        out[f"tyre_deflection_{g}"] = (static_loads(ac)[i] / ac.tyre_stiffness[i] + q[:, i]
+                                       - data(f"tyre_d_{g}", 1))
+    lift = scenario.lift(t) if scenario.cl else np.zeros(nt)
+    cga = (fz[0] + fz[1] + fz[2] + lift) / ac.Ms - G
+    theta_dd = (ac.d * fz[0] - ac.e * fz[1] - ac.e * fz[2]) / ac.Ip
+    out["CGA"] = cga
+    out["PSA"] = cga + ac.xp * theta_dd
+    w_rest = np.array(static_loads(ac))
+    w_now = np.column_stack(static_loads(ac, lift)) if scenario.cl else np.tile(w_rest, (nt, 1))
+    for i, name in enumerate(("NGDLC", "MGDLC_R", "MGDLC_L")):
+        out[name] = (out[f"tyre_force_{GEAR_NAMES[i]}"] - w_now[:, i]) / w_rest[i]
+    aq = data("air_q")
+    out["zs"] = aq[:, 2]
+    out["theta"] = theta_from_exudyn(aq[:, 4])
+    out["phi"] = phi_from_exudyn(aq[:, 3])
+    series = {k: np.asarray(out[k], dtype=float) for k in SERIES}
+    for k, arr in series.items():
+        if not np.all(np.isfinite(arr)):
+            bad = int(np.argmax(~np.isfinite(arr)))
+            raise SimulationError(f"the state stopped being finite ({k}) at t = {t[bad]:.4f} s; "
+                                  f"{_hint(step, mode)}", float(t[bad]))
+    # lift-off: the tyre deflection reaches zero (the wheel leaves the ground); separately, the onsets of a
+    # zero tyre force while still deflected (the damper term c y' cancels the spring: the clip of SPEC 5)
+    events = {g: count_onsets(series[f"tyre_deflection_{g}"] <= 0.0) for g in GEAR_NAMES}
+    zero_force = {g: count_onsets((series[f"tyre_force_{g}"] <= 0.0) & (series[f"tyre_deflection_{g}"] > 0.0))
+                  for g in GEAR_NAMES}
+    settings = {"mode": mode, "step_s": step, "output_dt_s": output_dt, "solver": "Exudyn RK44 (explicit, fixed step)",
+                "scenario": scenario.describe(), "excitation": excitation.provenance,
+                "contact_length_m": excitation.contact_length}
+    return {"t": t, "s": s, "v": v, "q": q, "dq": dq, "series": series, "liftoff_events": events,
+            "zero_force_events": zero_force,
+            "stats_start": _lead_in_time(scenario), "settings": settings}
+
+
+# --- statistics (SPEC section 11) ---
+
+def welch_dof(nseg: int, overlap_corr: float = 0.1667) -> float:
+    """Equivalent degrees of freedom of a Welch estimate from ``nseg`` 50 %-overlapped Hann segments.
+
+    ``nu = 2 K / (1 + 2 (1 - 1/K) rho^2)`` with rho = 0.1667 the correlation of adjacent Hann segments at
+    50 % overlap (Welch 1967; Percival and Walden 1993, section 6.17).
+    """
+    k = max(int(nseg), 1)
+    return 2.0 * k / (1.0 + 2.0 * (1.0 - 1.0 / k) * overlap_corr**2)
+
+
+@dataclass(frozen=True)
+class Statistics:
+    """Statistics of a run after the lead-in.
+
+    freq [Hz], psd[name] one-sided Welch PSD [unit^2/Hz], ci_low/ci_high multiplicative factors of the
+    95 % chi-square band, dof equivalent degrees of freedom; rms (band-limited over ``band``),
+    rms_full (standard deviation of the record), peak (max |x| of the raw record), mean.
+    """
+
+    freq: np.ndarray
+    psd: dict
+    ci_low: float
+    ci_high: float
+    dof: float
+    rms: dict
+    rms_full: dict
+    peak: dict
+    mean: dict
+    band: tuple
+    segment_s: float
+    window: tuple
+
+
+def response_statistics(result: RunResult, band=PEM_BAND_HZ, segment_s: float = WELCH_SEGMENT_S,
+                        names=SERIES, confidence: float = 0.95) -> Statistics:
+    """Welch PSDs (Hann, 50 % overlap), band-limited rms, full rms and peaks after the lead-in.
+
+    ``rms`` = sqrt of the Welch PSD integrated (trapezoid) over ``band``, comparable with the PEM's;
+    ``rms_full`` = standard deviation of the record; ``peak`` = max |x| of the raw record (for DLCs that is
+    the dynamic part, for strokes the deviation from static at rest).
+    """
+    sel = result.t >= result.stats_start - 1e-12
+    t = result.t[sel]
+    if t.size < 16:
+        raise ValueError(f"the run leaves {t.size} samples after the lead-in ({result.stats_start:g} s)")
+    fs = 1.0 / result.settings["output_dt_s"]
+    nper = int(min(round(segment_s * fs), t.size))
+    noverlap = nper // 2
+    nseg = 1 + (t.size - nper) // (nper - noverlap)
+    psd, rms, rms_full, peak, mean = {}, {}, {}, {}, {}
+    freq = None
+    for k in names:
+        x = result.series[k][sel]
+        freq, p = signal.welch(x, fs=fs, window="hann", nperseg=nper, noverlap=noverlap, detrend="constant",
+                               scaling="density")
+        psd[k] = p
+        inb = (freq >= band[0] - 1e-12) & (freq <= band[1] + 1e-12)
+        rms[k] = float(np.sqrt(np.trapezoid(p[inb], freq[inb])))
+        rms_full[k] = float(np.std(x))
+        peak[k] = float(np.max(np.abs(x)))
+        mean[k] = float(np.mean(x))
+    dof = welch_dof(nseg)
+    alpha = 1.0 - confidence
+    lo = dof / stats.chi2.ppf(1.0 - alpha / 2.0, dof)
+    hi = dof / stats.chi2.ppf(alpha / 2.0, dof)
+    return Statistics(freq=freq, psd=psd, ci_low=float(lo), ci_high=float(hi), dof=float(dof), rms=rms,
+                      rms_full=rms_full, peak=peak, mean=mean, band=(float(band[0]), float(band[1])),
+                      segment_s=nper / fs, window=(float(t[0]), float(t[-1])))
+
+
+def summary_block(st: Statistics, key: str) -> dict:
+    """``{CGA, PSA, NGDLC, MGDLC}`` of one statistic (MGDLC is the right main gear, SPEC section 3)."""
+    values = getattr(st, key)
+    return {k: float(values[response_key(k)]) for k in MAIN_RESPONSES}
