@@ -1,0 +1,287 @@
+"""Nonlinear Monte Carlo study: time-domain runs over sampled parameters and/or profile seeds, in parallel.
+
+The study is a list of tasks (case, index). A task carries everything its run needs: the multipliers of
+its parameter groups (``1 + cov z``, z a normal truncated at +/- 4 sigma, as in
+:mod:`psd_reference.montecarlo`) and the seed of its profile. Both come from
+``numpy.random.SeedSequence(seed, spawn_key=(case number, index))``, so a sample's inputs, and with them its
+result, depend only on (seed, case, index): never on the number of workers, the order the runs finish in or
+an interruption.
+
+Tasks run through any ``concurrent.futures``-style executor (``submit(fn, task)`` returning futures that
+``concurrent.futures.as_completed`` accepts): a ``ProcessPoolExecutor`` made here from ``workers``, or one
+passed in, such as a ``dask.distributed`` client's ``client.get_executor()`` for cluster runs. Only this
+process writes the results file: one JSON line per finished sample, appended and flushed as it finishes,
+after a header line describing the study. Re-running the same study on the same file resumes it: finished
+samples are read back and skipped, a torn last line (a crash in mid-write) is cut off, nothing is
+recomputed twice or lost; a file written by a different study is refused.
+
+Profiles: ``profile="fixed"`` drives every sample with one profile (seed from the study seed), so a
+structural group's scatter is structural only; ``"per-sample"`` gives each sample its own profile. The
+case ``profile`` keeps the structure nominal and varies only the profile seed: the scatter of the
+variance estimate of one finite record.
+
+References
+----------
+SPEC.md sections 10 and 11.
+"""
+from __future__ import annotations
+
+import json
+import os
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from psd_reference.montecarlo import (DEFAULT_COV, DEFAULT_SPEED, DEFAULT_TRUNCATION, GROUPS, RESPONSES,
+                                      STRUCTURAL_GROUPS, coefficient_of_variation, cov_standard_error,
+                                      truncated_normal)
+
+PROFILE = "profile"
+NL_CASES = (*GROUPS, PROFILE)
+PROFILE_MODES = ("fixed", "per-sample")
+FORMAT_VERSION = 1
+
+
+class StudyMismatch(ValueError):
+    """The results file belongs to another study (different settings): refusing to mix them."""
+
+
+@dataclass(frozen=True)
+class NonlinearStudy:
+    """Definition of a nonlinear Monte Carlo study; everything that fixes its results.
+
+    Attributes
+    ----------
+    samples : int
+        Samples per case.
+    seed : int
+    cases : tuple of str
+        Names from NL_CASES.
+    cov, truncation : coefficient of variation [-] and truncation [sigma] of the parameter draws.
+    profile : {"fixed", "per-sample"}
+    run : dict
+        Settings passed to every run (speed_mps, pavement, duration_s, mode, aircraft, ...): JSON values.
+    """
+
+    samples: int
+    seed: int = 0
+    cases: tuple = GROUPS
+    cov: float = DEFAULT_COV
+    truncation: float = DEFAULT_TRUNCATION
+    profile: str = "fixed"
+    run: dict = field(default_factory=lambda: {"speed_mps": DEFAULT_SPEED})
+
+    def __post_init__(self):
+        object.__setattr__(self, "cases", tuple(self.cases))
+        if self.samples < 2:
+            raise ValueError(f"a Monte Carlo study needs at least 2 samples, got {self.samples}")
+        for c in self.cases:
+            if c not in NL_CASES:
+                raise ValueError(f"unknown Monte Carlo case {c!r}; valid: {', '.join(NL_CASES)}")
+        if self.profile not in PROFILE_MODES:
+            raise ValueError(f"unknown profile mode {self.profile!r}; valid: {', '.join(PROFILE_MODES)}")
+        if not np.isfinite(self.cov) or self.cov < 0:
+            raise ValueError(f"coefficient of variation must be >= 0, got {self.cov!r}")
+
+    def header(self) -> dict:
+        """The study's identity, written as the first line of the results file."""
+        return {"format": "taxisim-mc-nonlinear", "version": FORMAT_VERSION, "samples": int(self.samples),
+                "seed": int(self.seed), "cases": list(self.cases), "cov_input": float(self.cov),
+                "truncation_sigma": float(self.truncation), "profile": self.profile,
+                "run": json.loads(json.dumps(self.run))}
+
+    def fixed_profile_seed(self) -> int:
+        ss = np.random.SeedSequence(self.seed, spawn_key=(len(NL_CASES),))
+        return int(ss.generate_state(1, np.uint32)[0])
+
+    def task(self, case: str, index: int) -> dict:
+        """The inputs of sample ``index`` of ``case``: a function of (seed, case, index) only."""
+        rng = np.random.default_rng(np.random.SeedSequence(self.seed, spawn_key=(NL_CASES.index(case), index)))
+        groups = (case,) if case in STRUCTURAL_GROUPS else tuple(STRUCTURAL_GROUPS) if case == "all" else ()
+        z = truncated_normal(rng, len(STRUCTURAL_GROUPS), self.truncation)  # always drawn: fixed stream
+        factors = {g: float(1.0 + self.cov * z[list(STRUCTURAL_GROUPS).index(g)]) for g in groups}
+        own_seed = int(rng.integers(0, 2**32))
+        seed = own_seed if (case == PROFILE or self.profile == "per-sample") else self.fixed_profile_seed()
+        return {"case": case, "index": int(index), "factors": factors, "profile_seed": seed,
+                "run": dict(self.run)}
+
+    def tasks(self) -> list:
+        return [self.task(c, i) for c in self.cases for i in range(self.samples)]
+
+
+@dataclass(frozen=True)
+class NonlinearResult:
+    """Results of a nonlinear study, ordered by case then index (independent of the finishing order).
+
+    Attributes
+    ----------
+    study : NonlinearStudy
+    cases, responses : tuple of str
+    variance : ndarray (ncases, N, 4)
+        Band variance of CGA, PSA, NGDLC, MGDLC of every sample [(m/s^2)^2, (m/s^2)^2, -, -].
+    cov, cov_stderr, mean_variance : ndarray (ncases, 4)
+    records : tuple of dict
+        Every sample's line of the results file (inputs and outputs).
+    """
+
+    study: NonlinearStudy
+    cases: tuple
+    responses: tuple
+    variance: np.ndarray
+    mean_variance: np.ndarray
+    cov: np.ndarray
+    cov_stderr: np.ndarray
+    records: tuple = field(repr=False)
+
+    def cov_table(self) -> dict:
+        return {c: {r: float(self.cov[i, j]) for j, r in enumerate(self.responses)}
+                for i, c in enumerate(self.cases)}
+
+    def summary(self) -> dict:
+        h = self.study.header()
+        return {"samples": h["samples"], "seed": h["seed"], "cov_input": h["cov_input"],
+                "truncation_sigma": h["truncation_sigma"], "profile": h["profile"], **h["run"],
+                "nonlinear": True, "cov": self.cov_table(),
+                "cov_stderr": {c: {r: float(self.cov_stderr[i, j]) for j, r in enumerate(self.responses)}
+                               for i, c in enumerate(self.cases)}}
+
+
+# ------------------------------------------------------------------------------------------ results file
+def read_results(path, study: NonlinearStudy | None = None, repair: bool = False) -> dict:
+    """Finished samples of a results file: ``{(case, index): record}``.
+
+    Parameters
+    ----------
+    path : results file (JSON lines: a header, then one record per sample)
+    study : if given, the header must be this study's (else StudyMismatch)
+    repair : cut a torn last line off the file (what a resume does); otherwise it is only ignored
+
+    Raises
+    ------
+    StudyMismatch, ValueError (a damaged line that is not the last, a sample written twice)
+    """
+    path = Path(path)
+    if not path.exists() or path.stat().st_size == 0:
+        return {}
+    data = path.read_bytes()
+    lines = data.split(b"\n")
+    good_end = 0
+    records = {}
+    header = None
+    for k, raw in enumerate(lines):
+        last = k == len(lines) - 1
+        if last and raw == b"":
+            break
+        try:
+            obj = json.loads(raw)
+            if last:  # no newline after it: written, but the write may not have ended
+                raise ValueError("torn")
+        except ValueError:
+            if last:
+                if repair:
+                    with open(path, "r+b") as fh:
+                        fh.truncate(good_end)
+                break
+            raise ValueError(f"{path}: line {k + 1} is damaged; it is not the last line, so it is not "
+                             "a torn write: refusing to guess") from None
+        good_end += len(raw) + 1
+        if header is None:
+            header = obj.get("header") if isinstance(obj, dict) else None
+            if header is None:
+                raise StudyMismatch(f"{path}: first line is not a taxisim nonlinear-study header")
+            if study is not None and header != study.header():
+                raise StudyMismatch(f"{path} belongs to another study (different settings); "
+                                    "use another output folder or delete the file")
+            continue
+        key = (obj["case"], int(obj["index"]))
+        if key in records:
+            raise ValueError(f"{path}: sample {key} is written twice")
+        records[key] = obj
+    if header is None and repair:
+        path.write_bytes(b"")
+    return records
+
+
+def _append(fh, record: dict) -> None:
+    fh.write(json.dumps(record, sort_keys=True) + "\n")
+    fh.flush()
+    os.fsync(fh.fileno())
+
+
+def run_nonlinear_study(study: NonlinearStudy, fn, path, executor=None, workers: int = 1, progress=None,
+                        mp_context=None) -> NonlinearResult:
+    """Run (or resume) a nonlinear study, appending each sample's result to ``path`` as it finishes.
+
+    Parameters
+    ----------
+    study : NonlinearStudy
+    fn : callable(task dict) -> dict
+        The per-sample run; must return ``{"variance": {"CGA", "PSA", "NGDLC", "MGDLC"}, ...}`` (JSON
+        values). A module-level function, so that processes and cluster workers can import it.
+    path : results file (created with its header if missing)
+    executor : concurrent.futures-style executor, optional
+        E.g. ``dask.distributed.Client(...).get_executor()``; it is not shut down here. Without one, a
+        ``ProcessPoolExecutor(workers)`` is used (``workers = 1``: the runs happen in this process).
+    progress : callable(int), optional
+        Called with 1 for every sample finished (and once with the count already on disk).
+    mp_context : multiprocessing context of the pool made here (default: the platform's default)
+
+    Returns
+    -------
+    NonlinearResult
+        From every record of the file (ordered by case and index).
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    done = read_results(path, study, repair=True)
+    todo = [t for t in study.tasks() if (t["case"], t["index"]) not in done]
+    if progress and done:
+        progress(len(done))
+    with open(path, "a", encoding="utf-8") as fh:
+        if path.stat().st_size == 0:
+            _append(fh, {"header": study.header()})
+
+        def record(task, out):
+            rec = {"case": task["case"], "index": task["index"], "factors": task["factors"],
+                   "profile_seed": task["profile_seed"], **out}
+            _append(fh, rec)
+            if progress:
+                progress(1)
+
+        if todo and executor is None and workers == 1:
+            for task in todo:
+                record(task, fn(task))
+        elif todo:
+            own = executor is None
+            pool = ProcessPoolExecutor(workers, mp_context=mp_context) if own else executor
+            futures = {}
+            try:
+                futures = {pool.submit(fn, task): task for task in todo}
+                for fut in as_completed(futures):
+                    record(futures[fut], fut.result())
+            except BaseException:
+                for f in futures:
+                    f.cancel()
+                raise
+            finally:
+                if own:
+                    pool.shutdown(wait=True, cancel_futures=True)
+    return collect(study, read_results(path, study))
+
+
+def collect(study: NonlinearStudy, records: dict) -> NonlinearResult:
+    """The result table from finished records (every sample of every case must be there)."""
+    missing = [(c, i) for c in study.cases for i in range(study.samples) if (c, i) not in records]
+    if missing:
+        raise ValueError(f"{len(missing)} samples are not finished, e.g. {missing[0]}")
+    ordered = tuple(records[(c, i)] for c in study.cases for i in range(study.samples))
+    var = np.array([[r["variance"][k] for k in RESPONSES] for r in ordered], dtype=float)
+    var = var.reshape(len(study.cases), study.samples, len(RESPONSES))
+    d = var - var[:, :1]
+    mean = var[:, 0] + d.mean(axis=1)
+    cov = np.stack([coefficient_of_variation(v) for v in var])
+    return NonlinearResult(study=study, cases=study.cases, responses=RESPONSES, variance=var,
+                           mean_variance=mean, cov=cov,
+                           cov_stderr=np.stack([cov_standard_error(v) for v in var]), records=ordered)

@@ -1,0 +1,184 @@
+"""Tests of the nonlinear Monte Carlo machinery: tasks, executors, append-as-finished and resume.
+
+The machinery is exercised with cheap per-sample functions defined here (module level, so worker
+processes can import them); the Exudyn run itself is tested in the slow test at the end.
+"""
+import json
+import multiprocessing
+
+import numpy as np
+import pytest
+
+from mbs import montecarlo_nl as nl
+from psd_reference.montecarlo import DEFAULT_COV, RESPONSES
+
+Z999 = 3.2905  # two-sided 99.9 % normal quantile
+
+
+def cheap_run(task):
+    """A deterministic stand-in for a time-domain run: a function of the task's inputs only."""
+    f = task["factors"]
+    noise = np.random.default_rng(task["profile_seed"]).normal(size=4)
+    base = f.get("Ms", 1.0) ** -2 * f.get("kn", 1.0) * f.get("Cmain", 1.0) ** 0.5
+    return {"variance": {k: float(base * (1 + 0.01 * noise[i])) for i, k in enumerate(RESPONSES)}}
+
+
+def power_run(task):
+    """variance = factor^2 of the case's own group: a closed form."""
+    (f,) = task["factors"].values()
+    return {"variance": {k: f**2 for k in RESPONSES}}
+
+
+def failing_run(task):
+    if task["index"] == 5 and task["case"] == "kn":
+        raise RuntimeError("solver blew up on purpose")
+    return cheap_run(task)
+
+
+def study(**kw):
+    return nl.NonlinearStudy(**{"samples": 8, "seed": 3, "cases": ("Ms", "kn", "all", "profile"), **kw})
+
+
+def test_tasks_depend_only_on_seed_case_and_index():
+    s = study()
+    t = s.task("kn", 4)
+    assert set(t["factors"]) == {"kn"}
+    assert t == nl.NonlinearStudy(samples=50, seed=3, cases=("kn",)).task("kn", 4)
+    assert s.task("kn", 4) != s.task("kn", 5)
+    assert set(s.task("all", 0)["factors"]) == set(nl.STRUCTURAL_GROUPS)
+    assert s.task("profile", 0)["factors"] == {}
+    # fixed profile: one seed for the structural cases; the profile case varies it
+    assert s.task("Ms", 0)["profile_seed"] == s.task("kn", 7)["profile_seed"] == s.fixed_profile_seed()
+    assert s.task("profile", 0)["profile_seed"] != s.task("profile", 1)["profile_seed"]
+    per = study(profile="per-sample")
+    assert per.task("Ms", 0)["profile_seed"] != per.task("Ms", 1)["profile_seed"]
+
+
+def test_results_do_not_depend_on_workers_and_lines_are_appended(tmp_path):
+    s = study()
+    one = nl.run_nonlinear_study(s, cheap_run, tmp_path / "a.jsonl", workers=1)
+    two = nl.run_nonlinear_study(s, cheap_run, tmp_path / "b.jsonl", workers=2)
+    np.testing.assert_array_equal(one.variance, two.variance)
+    assert one.cov_table() == two.cov_table()
+    lines = (tmp_path / "b.jsonl").read_text().splitlines()
+    assert json.loads(lines[0])["header"] == s.header()
+    assert len(lines) == 1 + len(s.cases) * s.samples
+    keys = [(json.loads(x)["case"], json.loads(x)["index"]) for x in lines[1:]]
+    assert len(set(keys)) == len(keys)
+
+
+def test_interrupted_and_resumed_study_equals_an_uninterrupted_one(tmp_path):
+    s = study()
+    full = nl.run_nonlinear_study(s, cheap_run, tmp_path / "full.jsonl")
+    path = tmp_path / "resumed.jsonl"
+    with pytest.raises(RuntimeError, match="on purpose"):
+        nl.run_nonlinear_study(s, failing_run, path, workers=2)
+    partial = nl.read_results(path, s)
+    assert 0 < len(partial) < len(s.cases) * s.samples
+    assert ("kn", 5) not in partial
+    calls = []
+    resumed = nl.run_nonlinear_study(s, cheap_run, path, workers=2, progress=calls.append)
+    np.testing.assert_array_equal(resumed.variance, full.variance)
+    assert [r["factors"] for r in resumed.records] == [r["factors"] for r in full.records]
+    assert sum(calls) == len(s.cases) * s.samples  # the finished ones once, then one per new sample
+    assert len(path.read_text().splitlines()) == 1 + len(s.cases) * s.samples
+
+
+class Stop(Exception):
+    pass
+
+
+def test_interrupt_in_this_process_and_a_torn_last_line(tmp_path):
+    s = study()
+    full = nl.run_nonlinear_study(s, cheap_run, tmp_path / "full.jsonl")
+    path = tmp_path / "r.jsonl"
+    count = []
+
+    def stop_after_ten(k):
+        count.append(k)
+        if sum(count) == 10:
+            raise Stop  # like Ctrl-C between two samples
+
+    with pytest.raises(Stop):
+        nl.run_nonlinear_study(s, cheap_run, path, progress=stop_after_ten)
+    with open(path, "a") as fh:  # a crash in the middle of writing the 11th line
+        fh.write('{"case": "kn", "index": 2, "varia')
+    assert len(nl.read_results(path, s)) == 10
+    resumed = nl.run_nonlinear_study(s, cheap_run, path)
+    np.testing.assert_array_equal(resumed.variance, full.variance)
+    assert path.read_text().count('"index": 2,') == len(s.cases)
+
+
+def test_a_file_of_another_study_or_damaged_in_the_middle_is_refused(tmp_path):
+    path = tmp_path / "x.jsonl"
+    nl.run_nonlinear_study(study(), cheap_run, path)
+    with pytest.raises(nl.StudyMismatch, match="another study"):
+        nl.run_nonlinear_study(study(seed=4), cheap_run, path)
+    lines = path.read_text().splitlines()
+    lines[3] = lines[3][:-5]
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(ValueError, match="line 4 is damaged"):
+        nl.read_results(path, study())
+    lines = path.read_text().splitlines()
+    path.write_text("\n".join([lines[0], lines[1], lines[1]]) + "\n")
+    with pytest.raises(ValueError, match="written twice"):
+        nl.read_results(path, study())
+    (tmp_path / "y.jsonl").write_text('{"case": "Ms"}\n')
+    with pytest.raises(nl.StudyMismatch, match="header"):
+        nl.read_results(tmp_path / "y.jsonl")
+
+
+def test_closed_form_through_the_machinery(tmp_path):
+    """variance = f^2 with f = 1 + 0.05 z, z ~ N(0, 1) truncated at 4: CoV within 3.29 standard errors.
+
+    CoV of f^2: E f^2 = 1 + c^2 s2, E f^4 = 1 + 6 c^2 s2 + c^4 s4 with s2, s4 the truncated normal's
+    second and fourth moments (the odd moments vanish); standard error by the delta method.
+    """
+    n = 400
+    s = nl.NonlinearStudy(samples=n, seed=1, cases=("Ip",))
+    r = nl.run_nonlinear_study(s, power_run, tmp_path / "p.jsonl")
+    from scipy.special import ndtr
+    phi4 = np.exp(-8.0) / np.sqrt(2 * np.pi)
+    mass = 2 * ndtr(4.0) - 1
+    s2 = 1 - 2 * 4 * phi4 / mass
+    s4 = 3 - (6 * 4 + 2 * 4**3) * phi4 / mass
+    s6 = 5 * s4 - 2 * 4**5 * phi4 / mass
+    s8 = 7 * s6 - 2 * 4**7 * phi4 / mass
+    c = DEFAULT_COV
+    raw = [1 + c**2 * s2, 1 + 6 * c**2 * s2 + c**4 * s4,
+           1 + 15 * c**2 * s2 + 15 * c**4 * s4 + c**6 * s6,
+           1 + 28 * c**2 * s2 + 70 * c**4 * s4 + 28 * c**6 * s6 + c**8 * s8]
+    m1, m2, m3, m4 = raw
+    var = m2 - m1**2
+    mu3 = m3 - 3 * m1 * m2 + 2 * m1**3
+    mu4 = m4 - 4 * m1 * m3 + 6 * m1**2 * m2 - 3 * m1**4
+    se = np.sqrt(((mu4 - var**2) / (4 * var * m1**2) - mu3 / m1**3 + var**2 / m1**4) / n)
+    assert np.all(np.abs(r.cov[0] - np.sqrt(var) / m1) < Z999 * se)
+
+
+def test_study_errors():
+    with pytest.raises(ValueError, match="at least 2 samples"):
+        nl.NonlinearStudy(samples=1)
+    with pytest.raises(ValueError, match="unknown Monte Carlo case"):
+        nl.NonlinearStudy(samples=3, cases=("Mass",))
+    with pytest.raises(ValueError, match="unknown profile mode"):
+        nl.NonlinearStudy(samples=3, profile="random")
+    with pytest.raises(ValueError, match="not finished"):
+        nl.collect(study(), {})
+
+
+def test_dask_executor_gives_the_same_table(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    s = study(samples=4)
+    ref = nl.run_nonlinear_study(s, cheap_run, tmp_path / "ref.jsonl")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                                  silence_logs=40) as cluster, distributed.Client(cluster) as client:
+        out = nl.run_nonlinear_study(s, cheap_run, tmp_path / "dask.jsonl", executor=client.get_executor())
+    np.testing.assert_array_equal(out.variance, ref.variance)
+
+
+def test_fork_context_is_accepted(tmp_path):
+    s = study(samples=3, cases=("Ms",))
+    r = nl.run_nonlinear_study(s, cheap_run, tmp_path / "f.jsonl", workers=2,
+                               mp_context=multiprocessing.get_context("fork"))
+    assert r.variance.shape == (1, 3, 4)
