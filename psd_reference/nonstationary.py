@@ -563,11 +563,18 @@ def window_edges(start_m: float, stop_m: float, length_m: float, step_m: float |
     return np.column_stack([s0, s0 + length_m])
 
 
-def window_prediction(evo: EvolutionaryPSD, edges_m) -> WindowPrediction:
+def window_prediction(evo: EvolutionaryPSD, edges_m, finite_window: bool = True) -> WindowPrediction:
     """Mean and equivalent degrees of freedom of window variances from an evolutionary PSD.
 
-    ``evo`` should be computed on a position grid much finer than the windows (e.g. ds = 2 m for 100 m
+    ``evo`` should be computed on a position grid much finer than the windows (e.g. ds = 2 m for 50 m
     windows) and cover them; integrals over time use ``dt = ds / v(s)`` (trapezoid in s).
+
+    finite_window : bool
+        The asymptotic variance ``(1/T^2) integral dt integral S^2 df`` assumes windows much longer than the
+        response's correlation time. With ``finite_window`` it is multiplied by the exact finite-duration
+        factor of the PSD at the window centre, ``c = 4 integral_0^T (1 - tau/T) R(tau)^2 dtau /
+        integral S^2 df`` (<= 1; R the autocorrelation, ``R(tau) = integral S cos(2 pi f tau) df``), since
+        ``Var = (2/T) integral_-T^T (1 - |tau|/T) R(tau)^2 dtau`` for a stationary window.
     """
     edges = np.atleast_2d(np.asarray(edges_m, dtype=float))
     s, v = evo.s_m, evo.speed_mps
@@ -578,9 +585,10 @@ def window_prediction(evo: EvolutionaryPSD, edges_m) -> WindowPrediction:
     variance = {k: np.empty(len(edges)) for k in evo.responses}
     dof = {k: np.empty(len(edges)) for k in evo.responses}
     dur = np.empty(len(edges))
-    sq = {k: np.where(evo.stat_bandwidth_hz[k] > 0, evo.variance[k] ** 2 / np.where(evo.stat_bandwidth_hz[k] > 0,
-                                                                                   evo.stat_bandwidth_hz[k], 1), 0)
-          for k in evo.responses}
+    sq = {}
+    for k in evo.responses:
+        be = evo.stat_bandwidth_hz[k]
+        sq[k] = np.where(be > 0, evo.variance[k] ** 2 / np.where(be > 0, be, 1.0), 0.0)
     for w, (a, b) in enumerate(edges):
         grid = np.unique(np.concatenate([[a, b], s[(s > a) & (s < b)]]))
         iv = np.interp(grid, s, inv_v)
@@ -590,5 +598,40 @@ def window_prediction(evo: EvolutionaryPSD, edges_m) -> WindowPrediction:
             m2 = np.trapezoid(np.interp(grid, s, sq[k]) * iv, grid)
             variance[k][w] = m1 / dur[w]
             dof[k][w] = 2.0 * m1 * m1 / m2 if m2 > 0 else np.inf
+    if finite_window:
+        mid = np.argmin(np.abs(s[None, :] - edges.mean(axis=1)[:, None]), axis=1)
+        for k in evo.responses:
+            dof[k] = dof[k] / finite_window_factor(evo.freq, evo.psd[k][mid], dur)
     return WindowPrediction(edges_m=edges, centre_m=edges.mean(axis=1), duration_s=dur, variance=variance,
                             dof=dof)
+
+
+def finite_window_factor(freq, psd, duration_s) -> np.ndarray:
+    """Ratio of the exact variance of a mean-square estimate over T to its long-record form, per row.
+
+    ``c = 4 integral_0^T (1 - tau/T) R(tau)^2 dtau / integral S^2 df`` with the one-sided PSD S (rows of
+    ``psd``, shape (nrow, nfreq)) and ``R(tau) = integral S cos(2 pi f tau) df``; c -> 1 as T -> infinity.
+
+    References
+    ----------
+    Bendat and Piersol (2010), Random Data, section 8.2.2 (variance of mean-square estimates).
+    """
+    freq = np.asarray(freq, dtype=float)
+    psd = np.atleast_2d(np.asarray(psd, dtype=float))
+    T = np.broadcast_to(np.asarray(duration_s, dtype=float), (psd.shape[0],))
+    wts = trapezoid_weights(freq)
+    dtau = 1.0 / (8.0 * freq[-1])  # 8 points a period of the highest frequency: trapezoid error ~1e-3
+    ntau = int(math.ceil(T.max() / dtau)) + 1
+    out = np.empty(psd.shape[0])
+    chunk = max(1, int(4e6 // freq.size))
+    R = np.empty((psd.shape[0], ntau))
+    for j0 in range(0, ntau, chunk):
+        tau = dtau * np.arange(j0, min(ntau, j0 + chunk))
+        R[:, j0:j0 + tau.size] = (psd * wts) @ np.cos(2.0 * np.pi * np.outer(freq, tau))
+    full = (psd * psd) @ wts
+    tau = dtau * np.arange(ntau)
+    for i in range(psd.shape[0]):
+        sel = tau <= T[i]
+        g = (1.0 - tau[sel] / T[i]) * R[i, sel] ** 2
+        out[i] = 4.0 * np.trapezoid(g, tau[sel]) / full[i] if full[i] > 0 else 1.0
+    return out
