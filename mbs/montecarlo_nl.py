@@ -285,3 +285,66 @@ def collect(study: NonlinearStudy, records: dict) -> NonlinearResult:
     return NonlinearResult(study=study, cases=study.cases, responses=RESPONSES, variance=var,
                            mean_variance=mean, cov=cov,
                            cov_stderr=np.stack([cov_standard_error(v) for v in var]), records=ordered)
+
+
+# ------------------------------------------------------------------------------------- the Exudyn run
+#: defaults of a sample's run (SPEC section 10: 100 km/h on the default pavement; section 11: lead-in)
+DEFAULT_RUN = {"aircraft": "b737-800", "mass_case": "taxi", "speed_mps": DEFAULT_SPEED,
+               "pavement": "asphalt-china", "duration_s": 70.0, "mode": "nonlinear"}
+
+
+def apply_factors(ac, factors: dict):
+    """The aircraft with every parameter of each group multiplied by the group's factor."""
+    changes = {}
+    for g, f in factors.items():
+        for name in STRUCTURAL_GROUPS[g]:
+            changes[name] = float(getattr(ac, name)) * float(f)
+    return ac.replace(**changes) if changes else ac
+
+
+def scaled_gear_laws(ac, factors: dict):
+    """Nonlinear strut laws (n, r, l) of the aircraft file, scaled like the equivalent values.
+
+    In nonlinear mode the struts follow the laws of SPEC section 5, not Table 2's K and C: a draw of Kn
+    (Kmain) multiplies the spring coefficients k1, k2, k3 of the nose (main) law, a draw of Cn (Cmain) its
+    damper coefficients Cc and Ce, so the equivalent linear values of section 7 move by the same factor
+    at a fixed operating point.
+    """
+    import dataclasses
+
+    from .model import gear_laws
+    out = []
+    for gear, law in zip("nrl", gear_laws(ac)):
+        fk = factors.get("Kn" if gear == "n" else "Kmain", 1.0)
+        fc = factors.get("Cn" if gear == "n" else "Cmain", 1.0)
+        out.append(dataclasses.replace(law, k1=law.k1 * fk, k2=law.k2 * fk, k3=law.k3 * fk,
+                                       Cc=law.Cc * fc, Ce=law.Ce * fc))
+    return tuple(out)
+
+
+def exudyn_sample(task: dict) -> dict:
+    """One nonlinear sample: an Exudyn constant-speed taxi run and its band-limited statistics.
+
+    ``task["run"]`` holds aircraft, mass_case, speed_mps, pavement, duration_s, mode (DEFAULT_RUN for
+    missing keys). The profile is synthesised with ``task["profile_seed"]`` (SPEC section 11 defaults).
+    Returns the variance (band rms squared, SPEC section 11) of CGA, PSA, NGDLC, MGDLC, the rms, full rms
+    and peaks, lift-off events and the solve time.
+    """
+    from profiles.psd_models import get_preset
+    from psd_reference.aircraft import load_aircraft
+
+    from . import excitation, scenarios, simulate
+
+    run = {**DEFAULT_RUN, **task["run"]}
+    base = load_aircraft(run["aircraft"], run["mass_case"])
+    ac = apply_factors(base, task["factors"])
+    laws = scaled_gear_laws(base, task["factors"]) if run["mode"] == "nonlinear" else None
+    scenario = scenarios.taxi(float(run["speed_mps"]), duration=float(run["duration_s"]),
+                              mass_case=run["mass_case"])
+    exc = excitation.synthesised(ac, get_preset(run["pavement"]), scenario.distance, seed=task["profile_seed"])
+    result = simulate.run(ac, scenario, exc, mode=run["mode"], laws=laws)
+    st = simulate.response_statistics(result)
+    rms = simulate.summary_block(st, "rms")
+    return {"variance": {k: v * v for k, v in rms.items()}, "rms": rms,
+            "rms_full": simulate.summary_block(st, "rms_full"), "peak": simulate.summary_block(st, "peak"),
+            "liftoff_events": result.liftoff_total, "solve_s": float(result.timing["solve_s"])}

@@ -182,3 +182,48 @@ def test_fork_context_is_accepted(tmp_path):
     r = nl.run_nonlinear_study(s, cheap_run, tmp_path / "f.jsonl", workers=2,
                                mp_context=multiprocessing.get_context("fork"))
     assert r.variance.shape == (1, 3, 4)
+
+
+# ------------------------------------------------------------------------------------- the Exudyn run
+SHORT_RUN = {**nl.DEFAULT_RUN, "duration_s": 12.0}  # 2 s of statistics after the 10 s lead-in: a smoke run
+
+
+def test_factors_scale_parameters_and_the_nonlinear_laws():
+    from mbs.model import gear_laws
+    from psd_reference.aircraft import load_aircraft
+    ac = load_aircraft()
+    f = {"Kmain": 1.1, "Cn": 0.9, "Ms": 1.02}
+    ac2 = nl.apply_factors(ac, f)
+    assert (ac2.Kr, ac2.Kl, ac2.Cn, ac2.Ms, ac2.Kn) == (ac.Kr * 1.1, ac.Kl * 1.1, ac.Cn * 0.9, ac.Ms * 1.02, ac.Kn)
+    base, laws = gear_laws(ac), nl.scaled_gear_laws(ac, f)
+    assert laws[1].k1 == base[1].k1 * 1.1 and laws[2].k3 == base[2].k3 * 1.1 and laws[1].Cc == base[1].Cc
+    assert laws[0].Cc == base[0].Cc * 0.9 and laws[0].Ce == base[0].Ce * 0.9 and laws[0].k1 == base[0].k1
+
+
+def test_exudyn_sample_is_a_real_deterministic_run():
+    s = nl.NonlinearStudy(samples=2, seed=0, cases=("Cn",), run=SHORT_RUN)
+    a = nl.exudyn_sample(s.task("Cn", 0))
+    assert a == {**nl.exudyn_sample(s.task("Cn", 0)), "solve_s": a["solve_s"]}
+    assert set(a["variance"]) == set(RESPONSES)
+    assert all(np.isfinite(v) and v > 0 for v in a["variance"].values())
+    b = nl.exudyn_sample(s.task("Cn", 1))  # another damping draw, the same profile: a different response
+    assert b["variance"]["NGDLC"] != a["variance"]["NGDLC"]
+
+
+@pytest.mark.slow
+def test_exudyn_study_resumed_on_two_workers_equals_one_worker(tmp_path):
+    s = nl.NonlinearStudy(samples=3, seed=2, cases=("Ms", "profile"), run=SHORT_RUN)
+    one = nl.run_nonlinear_study(s, nl.exudyn_sample, tmp_path / "one.jsonl", workers=1)
+    path = tmp_path / "two.jsonl"
+    seen = []
+
+    def stop_after_two(k):
+        seen.append(k)
+        if sum(seen) == 2:
+            raise Stop
+
+    with pytest.raises(Stop):
+        nl.run_nonlinear_study(s, nl.exudyn_sample, path, workers=2, progress=stop_after_two)
+    two = nl.run_nonlinear_study(s, nl.exudyn_sample, path, workers=2)
+    np.testing.assert_array_equal(one.variance, two.variance)
+    assert len(path.read_text().splitlines()) == 1 + 6
