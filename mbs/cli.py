@@ -14,6 +14,7 @@ from .cli_common import RunFailure, UsageError
 SUBCOMMAND_MODULES = (
     "mbs.cli_pem",
     "mbs.cli_profile",
+    "mbs.cli_run",
 )
 
 

@@ -193,9 +193,11 @@ def run(ac, scenario, excitation, mode: str = "nonlinear", laws=None, step: floa
     if not (math.isfinite(step) and step > 0) or abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
         raise ValueError(f"step {step:g} s must divide the output interval {output_dt:g} s evenly")
     ratio = int(round(ratio))
-    nsteps = int(round(duration / step))
-    if abs(nsteps * step - duration) > 1e-9 * duration or nsteps % ratio:
-        raise ValueError(f"duration {duration:g} s must be a whole number of output intervals ({output_dt:g} s)")
+    n_out = int(math.floor(duration / output_dt + 1e-9))  # whole output intervals (a roll's end is floored)
+    if n_out < 1:
+        raise ValueError(f"duration {duration:g} s is shorter than one output interval ({output_dt:g} s)")
+    duration = n_out * output_dt
+    nsteps = n_out * ratio
     excitation.check_distance(scenario.distance)
 
     # inputs on the step grid
