@@ -15,6 +15,7 @@ SUBCOMMAND_MODULES = (
     "mbs.cli_pem",
     "mbs.cli_profile",
     "mbs.cli_run",
+    "mbs.cli_validate",
 )
 
 

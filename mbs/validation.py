@@ -1,0 +1,242 @@
+"""Validation harness: the Exudyn time-domain model against the PEM reference (SPEC sections 7, 8, 11).
+
+Two checks:
+
+- linear: Exudyn in linear mode on a synthesised profile against the PEM of the same condition, with the
+  input restricted to the synthesis band. Per response, the fraction of Welch bins in 0.2-20 Hz whose
+  chi-square band holds the PEM (smoothed by the Welch window's kernel, so narrow peaks are compared
+  fairly), and the simulated band variance (0.1-30 Hz) against the PEM's with its interval.
+- nonlinear: Exudyn in nonlinear mode against the statistically linearised PEM at several roughness scale
+  factors (Gd multiplied) and speeds: rms ratios, predicted against simulated mean strut stroke shift,
+  kurtosis, lift-off counts.
+
+Every condition runs in its own process (one Exudyn model per worker; EXUDYN_NOTES: Python user functions
+hold the GIL), so a study scales over cores; results do not depend on the number of workers.
+
+References
+----------
+SPEC.md sections 7, 8, 11; Bendat & Piersol (2010), Random Data, 4th ed., sections 8.2 and 8.5.
+"""
+from __future__ import annotations
+
+import math
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import stats
+
+from profiles.estimation import chi2_band
+from profiles.psd_models import ScaledPSD, get_preset
+from psd_reference.aircraft import load_aircraft
+from psd_reference.linear_model import MAIN_RESPONSES, response_key
+from psd_reference.pem import band_variance, pem_response
+from psd_reference.statlin import statistical_linearisation
+
+from .spectra import WelchEstimate, fraction_in_band, smooth_reference, variance_check, welch_bands
+
+KMH = 1.0 / 3.6
+SYNTH_BAND = (0.01, 10.0)  # cycles/m, SPEC section 11
+COMPARE_BAND_HZ = (0.2, 20.0)  # Welch bins compared with the PEM (issue 5)
+VARIANCE_BAND_HZ = (0.1, 30.0)  # band of the variances (SPEC section 11 rms)
+SEGMENT_S = 20.0
+CONFIDENCE = 0.95
+STROKES = ("stroke_n", "stroke_r", "stroke_l")
+
+PAVEMENTS = ("asphalt-china", "cement-china")
+SPEEDS_KMH = (50.0, 100.0, 200.0)
+COHERENCES = ("isotropic", "full", "independent")
+SCALES = (0.25, 0.5, 1.0, 2.0, 4.0)
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What a validation run covers: linear conditions, nonlinear conditions, record lengths, seeds."""
+
+    linear: tuple  # (pavement, speed_kmh, coherence)
+    nonlinear: tuple  # (roughness_scale, speed_kmh)
+    linear_duration_s: float
+    nonlinear_duration_s: float
+    seeds: tuple
+    nonlinear_pavement: str = "asphalt-china"
+
+
+FULL_PLAN = Plan(linear=tuple((p, v, c) for p in PAVEMENTS for v in SPEEDS_KMH for c in COHERENCES),
+                 nonlinear=tuple((s, v) for v in SPEEDS_KMH for s in SCALES),
+                 linear_duration_s=310.0, nonlinear_duration_s=310.0, seeds=(1, 2))
+QUICK_PLAN = Plan(linear=(("asphalt-china", 100.0, "isotropic"), ("cement-china", 100.0, "isotropic")),
+                  nonlinear=tuple((s, 100.0) for s in SCALES),
+                  linear_duration_s=130.0, nonlinear_duration_s=130.0, seeds=(1,))
+
+
+def condition_key(pavement: str, speed_kmh: float, coherence: str) -> str:
+    return f"{pavement}/{speed_kmh:g}kmh/{coherence}"
+
+
+def _simulate(ac, model, speed: float, duration: float, seed: int, mode: str, coherence: str):
+    """One constant-speed run on a synthesised profile; returns the RunResult."""
+    from . import excitation, scenarios, simulate
+
+    sc = scenarios.taxi(speed, duration=duration, mass_case=ac.mass_case)
+    exc = excitation.synthesised(ac, model, sc.distance, seed=seed, band=SYNTH_BAND, coherence=coherence)
+    return simulate.run(ac, sc, exc, mode=mode)
+
+
+def _records(result, names):
+    """Responses after the lead-in, as an array (len(names), nt), and the sampling rate."""
+    sel = result.t >= result.stats_start - 1e-12
+    fs = 1.0 / result.settings["output_dt_s"]
+    return np.stack([result.series[k][sel] for k in names]), fs
+
+
+def ensemble_welch(records: list, fs: float) -> WelchEstimate:
+    """Welch PSD averaged over independent records (seeds), with the chi-square band of the average."""
+    parts = [welch_bands(r, fs, SEGMENT_S, CONFIDENCE) for r in records]
+    psd = np.mean([p.psd for p in parts], axis=0)
+    dof = np.sum([p.dof for p in parts], axis=0)
+    lower, upper = chi2_band(psd, dof, CONFIDENCE)
+    first = parts[0]
+    return WelchEstimate(freq=first.freq, psd=psd, lower=lower, upper=upper, dof=dof, confidence=CONFIDENCE,
+                         segment_s=first.segment_s, n_segments=sum(p.n_segments for p in parts), fs=fs)
+
+
+def linear_condition(pavement: str, speed_kmh: float, coherence: str, duration: float, seeds,
+                     aircraft: str = "b737-800") -> dict:
+    """Linear Exudyn vs PEM at one condition: per response fraction in band and variance check.
+
+    Returns a JSON-ready dict with, per response of MAIN_RESPONSES, ``fraction_in_band``,
+    ``variance_ratio``, ``variance_interval`` and ``variance_inside``, plus the spectra for plotting.
+    """
+    ac = load_aircraft(aircraft, "taxi")
+    model = get_preset(pavement)
+    speed = speed_kmh * KMH
+    names = [response_key(k) for k in MAIN_RESPONSES]
+    recs = []
+    fs = None
+    for seed in seeds:
+        res = _simulate(ac, model, speed, duration, seed, "linear", coherence)
+        rec, fs = _records(res, names)
+        recs.append(rec)
+    est = ensemble_welch(recs, fs)
+    record_s = sum(r.shape[1] for r in recs) / fs
+    # a reference grid wide enough for the window kernel on both sides of the compared bins
+    ref = pem_response(ac, model, speed, coherence, band=(0.005, 45.0), df=0.005, spatial_band=SYNTH_BAND)
+    out = {"pavement": pavement, "speed_kmh": speed_kmh, "coherence": coherence, "record_s": record_s,
+           "seeds": list(seeds), "responses": {}}
+    spectra = {"freq": est.freq}
+    for i, (k, key) in enumerate(zip(MAIN_RESPONSES, names)):
+        one = WelchEstimate(freq=est.freq, psd=est.psd[i], lower=est.lower[i], upper=est.upper[i], dof=est.dof,
+                            confidence=CONFIDENCE, segment_s=est.segment_s, n_segments=est.n_segments, fs=fs)
+        smooth = smooth_reference(ref.freq, ref.psd[key], one)
+        frac = fraction_in_band(one, smooth, COMPARE_BAND_HZ)
+        sel = (est.freq >= VARIANCE_BAND_HZ[0]) & (est.freq <= VARIANCE_BAND_HZ[1])
+        sim_var = float(np.trapezoid(est.psd[i][sel], est.freq[sel]))
+        chk = variance_check(sim_var, ref.freq, ref.psd[key], record_s, VARIANCE_BAND_HZ, CONFIDENCE)
+        out["responses"][k] = {"fraction_in_band": frac, "variance_ratio": chk.ratio,
+                               "variance_interval": [chk.lower, chk.upper], "variance_inside": chk.inside,
+                               "variance_dof": chk.dof, "sim_variance": sim_var,
+                               "pem_variance": float(band_variance(ref.freq, ref.psd[key], VARIANCE_BAND_HZ))}
+        spectra[k] = {"psd": est.psd[i], "lower": est.lower[i], "upper": est.upper[i], "pem": smooth}
+    out["_spectra"] = spectra
+    return out
+
+
+def nonlinear_condition(scale: float, speed_kmh: float, duration: float, seeds, pavement: str = "asphalt-china",
+                        aircraft: str = "b737-800") -> dict:
+    """Nonlinear Exudyn vs the statistically linearised PEM at one roughness scale and speed."""
+    ac = load_aircraft(aircraft, "taxi")
+    model = ScaledPSD(get_preset(pavement), scale)
+    speed = speed_kmh * KMH
+    names = [response_key(k) for k in MAIN_RESPONSES]
+    recs, strokes, liftoffs = [], [], 0
+    fs = None
+    for seed in seeds:
+        res = _simulate(ac, model, speed, duration, seed, "nonlinear", "isotropic")
+        rec, fs = _records(res, names)
+        recs.append(rec)
+        strokes.append(_records(res, STROKES)[0])
+        liftoffs += int(res.liftoff_total)
+    est = ensemble_welch(recs, fs)
+    sel = (est.freq >= VARIANCE_BAND_HZ[0]) & (est.freq <= VARIANCE_BAND_HZ[1])
+    sim_rms = {k: float(np.sqrt(np.trapezoid(est.psd[i][sel], est.freq[sel]))) for i, k in enumerate(MAIN_RESPONSES)}
+    lin = statistical_linearisation(ac, model, speed, "isotropic", band=VARIANCE_BAND_HZ, spatial_band=SYNTH_BAND)
+    pem_rms = {k: float(lin.pem.rms[response_key(k)]) for k in MAIN_RESPONSES}
+    allrec = np.concatenate(recs, axis=1)
+    stroke_all = np.concatenate(strokes, axis=1)
+    record_s = allrec.shape[1] / fs
+    # sampling interval of the rms ratio under a Gaussian response (chi-square of the mean square)
+    intervals = {}
+    for i, k in enumerate(MAIN_RESPONSES):
+        key = names[i]
+        chk = variance_check(sim_rms[k] ** 2, lin.pem.freq, lin.pem.psd[key], record_s, VARIANCE_BAND_HZ)
+        intervals[k] = [math.sqrt(chk.lower), math.sqrt(chk.upper)]
+    return {
+        "roughness_scale": scale, "speed_kmh": speed_kmh, "pavement": pavement, "seeds": list(seeds),
+        "record_s": record_s,
+        "rms_sim": sim_rms, "rms_pem": pem_rms,
+        "rms_ratio": {k: sim_rms[k] / pem_rms[k] for k in MAIN_RESPONSES},
+        "rms_ratio_interval_if_linear": intervals,
+        "mean_stroke_m": {"predicted": dict(zip("nrl", map(float, lin.mu))),
+                          "simulated": dict(zip("nrl", map(float, stroke_all.mean(axis=1))))},
+        "kurtosis_excess": {k: float(stats.kurtosis(allrec[i])) for i, k in enumerate(MAIN_RESPONSES)},
+        "liftoff_events": liftoffs,
+        "statlin": {"iterations": lin.iterations, "K_eq": dict(zip("nrl", map(float, lin.K_eq))),
+                    "C_eq": dict(zip("nrl", map(float, lin.C_eq)))},
+    }
+
+
+def _job(kind: str, args: tuple):
+    return kind, args, (linear_condition(*args) if kind == "linear" else nonlinear_condition(*args))
+
+
+def run_plan(plan: Plan, workers: int = 1, progress=None) -> dict:
+    """Run every condition of a plan (over ``workers`` processes); returns the JSON-ready results.
+
+    ``progress`` is called with each finished condition (a tqdm ``update``-style callable).
+    """
+    jobs = [("linear", (p, v, c, plan.linear_duration_s, plan.seeds)) for p, v, c in plan.linear]
+    jobs += [("nonlinear", (s, v, plan.nonlinear_duration_s, plan.seeds, plan.nonlinear_pavement))
+             for s, v in plan.nonlinear]
+    done = []
+    if workers <= 1:
+        for kind, args in jobs:
+            done.append(_job(kind, args))
+            if progress:
+                progress(1)
+    else:
+        import multiprocessing as mp
+        ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
+        with ProcessPoolExecutor(workers, mp_context=ctx) as pool:
+            futures = [pool.submit(_job, kind, args) for kind, args in jobs]
+            for fut in futures:  # in submission order: results independent of scheduling
+                done.append(fut.result())
+                if progress:
+                    progress(1)
+    linear, nonlinear = {}, []
+    for kind, args, res in done:
+        if kind == "linear":
+            linear[condition_key(*args[:3])] = res
+        else:
+            nonlinear.append(res)
+    return {"linear": linear, "nonlinear": nonlinear, "statements": statements(linear, nonlinear)}
+
+
+def statements(linear: dict, nonlinear: list, limit: float = 0.10) -> list:
+    """Plain sentences: where the linear check fails, and where the linearisation error exceeds 10 %."""
+    out = []
+    for key, res in linear.items():
+        for k, r in res["responses"].items():
+            if r["fraction_in_band"] < 0.90 or not r["variance_inside"]:
+                out.append(f"linear check {key} {k}: {100 * r['fraction_in_band']:.0f} % of bins in the 95 % band, "
+                           f"variance ratio {r['variance_ratio']:.3f} (interval {r['variance_interval'][0]:.3f}-"
+                           f"{r['variance_interval'][1]:.3f})")
+    for res in nonlinear:
+        bad = {k: v for k, v in res["rms_ratio"].items() if abs(v - 1.0) > limit}
+        if bad:
+            txt = ", ".join(f"{k} {100 * (v - 1):+.0f} %" for k, v in bad.items())
+            out.append(f"linearisation error above {100 * limit:.0f} % at roughness x{res['roughness_scale']:g}, "
+                       f"{res['speed_kmh']:g} km/h: {txt} (nonlinear rms vs statistically linearised PEM)")
+    if not any(s.startswith("linearisation") for s in out) and nonlinear:
+        out.append(f"the statistically linearised PEM is within {100 * limit:.0f} % of the nonlinear rms of every "
+                   f"response at every condition run")
+    return out
