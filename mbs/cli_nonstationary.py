@@ -1,0 +1,170 @@
+"""``taxisim nonstationary``: evolutionary PSDs of takeoff and landing, optionally checked by an ensemble."""
+from __future__ import annotations
+
+import math
+import sys
+
+import numpy as np
+
+from profiles.coherence import COHERENCE_KINDS
+from profiles.psd_models import DEFAULT_PRESET, get_preset, preset_names
+from psd_reference.aircraft import ParameterError, load_aircraft
+from psd_reference.linear_model import MAIN_RESPONSES, RESPONSE_UNITS
+from psd_reference.nonstationary import SCENARIOS, evolutionary_psd
+from psd_reference.pem import frequency_grid
+
+from .cli_common import RunFailure, UsageError, atomic_output, choice, write_csv, write_json
+
+MODES = ("linear", "nonlinear")
+
+
+def register(sub):
+    p = sub.add_parser("nonstationary", help="takeoff/landing evolutionary PSDs (frozen-speed PEM), "
+                                             "optionally checked against an ensemble of time-domain runs",
+                       description="Evolutionary PSD S_y(f; s) and sigma(s) of CGA, PSA, NGDLC, MGDLC along a "
+                                   "takeoff or landing roll by the instantaneous (frozen-speed) frequency "
+                                   "response; with --ensemble N, N time-domain runs over profile seeds give "
+                                   "band-limited windowed variances with 95 %% chi-square intervals.")
+    p.add_argument("--scenario", default="takeoff", help="takeoff (default) or landing")
+    p.add_argument("--ensemble", type=int, default=0, metavar="N",
+                   help="number of time-domain runs (profile seeds) to compare with (default 0: none)")
+    p.add_argument("--out", default="taxisim-out/nonstationary",
+                   help="output folder (default taxisim-out/nonstationary)")
+    p.add_argument("--aircraft", default="b737-800", help="built-in name or TOML file (default b737-800)")
+    p.add_argument("--pavement", default=DEFAULT_PRESET,
+                   help=f"roughness preset (default {DEFAULT_PRESET}): {', '.join(preset_names())}")
+    p.add_argument("--coherence", default="isotropic", help="track coherence: " + ", ".join(COHERENCE_KINDS))
+    p.add_argument("--ds", type=float, default=10.0, help="position step [m] (default 10)")
+    p.add_argument("--band", nargs=2, type=float, default=(0.1, 30.0), metavar=("FMIN", "FMAX"),
+                   help="frequency band [Hz] (default 0.1 30)")
+    p.add_argument("--df", type=float, default=0.01, help="frequency step [Hz] (default 0.01)")
+    p.add_argument("--mode", default="linear", help="ensemble model mode: linear (default) or nonlinear")
+    p.add_argument("--engine", default="exudyn",
+                   help="ensemble engine: exudyn (default) or reference (exact linear integrator, linear only)")
+    p.add_argument("--seed", type=int, default=1, help="first profile seed; runs use seed, seed+1, ... (default 1)")
+    p.add_argument("--window", type=float, default=None,
+                   help="window length of the ensemble statistics [m] (default 50 takeoff, 25 landing)")
+    p.set_defaults(func=run_nonstationary)
+
+
+def _validate(args):
+    choice(args.scenario, list(SCENARIOS), "scenario")
+    choice(args.pavement, preset_names(), "pavement preset")
+    choice(args.coherence, COHERENCE_KINDS, "coherence model")
+    choice(args.mode, MODES, "mode")
+    choice(args.engine, ("exudyn", "reference"), "engine")
+    if args.ensemble < 0:
+        raise UsageError(f"--ensemble must be >= 0, got {args.ensemble}")
+    if args.engine == "reference" and args.mode != "linear":
+        raise UsageError("--engine reference is linear only; use --engine exudyn for --mode nonlinear")
+    if not (math.isfinite(args.ds) and args.ds > 0):
+        raise UsageError(f"--ds must be positive [m], got {args.ds:g}")
+    if args.window is not None and not (math.isfinite(args.window) and args.window > 0):
+        raise UsageError(f"--window must be positive [m], got {args.window:g}")
+    try:
+        frequency_grid(args.band, args.df)
+    except ValueError as exc:
+        raise UsageError(f"--band/--df: {exc}") from None
+
+
+def _window_columns(evo, ens) -> dict:
+    """Ensemble sigma and its 95 % interval of the window holding each s (nan outside every window)."""
+    cols = {}
+    s = evo.s_m
+    idx = np.full(s.size, -1)
+    for w, (a, b) in enumerate(ens.edges_m):
+        idx[(s >= a) & (s < b)] = w
+    ok = idx >= 0
+    for name in MAIN_RESPONSES:
+        for suffix, arr in (("ensemble", ens.mean[name]), ("ensemble_lo", ens.ci_lo[name]),
+                            ("ensemble_hi", ens.ci_hi[name]), ("frozen_window", ens.prediction.variance[name])):
+            col = np.full(s.size, np.nan)
+            col[ok] = np.sqrt(arr[idx[ok]])
+            cols[f"{name}_{suffix}"] = col
+    cols["window_centre_m"] = np.where(ok, ens.centre_m[np.maximum(idx, 0)], np.nan)
+    return cols
+
+
+def run_nonstationary(args) -> int:
+    _validate(args)
+    try:
+        acs = {name: load_aircraft(args.aircraft, run.mass_case) for name, run in SCENARIOS.items()}
+    except ParameterError as exc:
+        raise UsageError(str(exc)) from None
+    road = get_preset(args.pavement)
+    results = {}
+    for name, run in SCENARIOS.items():
+        try:
+            results[name] = evolutionary_psd(acs[name], road, run, ds=args.ds, coherence_kind=args.coherence,
+                                             band=tuple(args.band), df=args.df, pavement_name=args.pavement)
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
+    evo = results[args.scenario]
+    run = SCENARIOS[args.scenario]
+
+    ens = None
+    if args.ensemble:
+        from tqdm import tqdm
+
+        from .nonstationary_sim import run_ensemble
+
+        def progress(seeds):
+            return tqdm(seeds, desc=f"{args.scenario} runs ({args.engine}, {args.mode})", unit="run",
+                        file=sys.stderr)
+
+        seeds = range(args.seed, args.seed + args.ensemble)
+        try:
+            ens = run_ensemble(acs[args.scenario], road, run, seeds, engine=args.engine, mode=args.mode,
+                               window_m=args.window, band=tuple(args.band), coherence=args.coherence,
+                               progress=progress)
+        except ValueError as exc:
+            raise UsageError(str(exc)) from None
+        except RuntimeError as exc:  # mbs.simulate.SimulationError
+            raise RunFailure(str(exc)) from None
+
+    from .plots_nonstationary import plot_maps, plot_sigma
+
+    summary = evo.summary()
+    summary.update({"aircraft": acs[args.scenario].name, "pavement": args.pavement, "coherence": args.coherence,
+                    "band_hz": list(args.band), "df_hz": args.df,
+                    "units": {k: RESPONSE_UNITS[k] for k in MAIN_RESPONSES}})
+    if ens is not None:
+        summary["ensemble"] = ens.summary()
+    columns = {"s_m": evo.s_m, "speed_mps": evo.speed_mps, **{k: evo.sigma[k] for k in MAIN_RESPONSES}}
+    if ens is not None:
+        columns.update(_window_columns(evo, ens))
+    with atomic_output(args.out) as tmp:
+        write_csv(tmp / "sigma.csv", columns,
+                  header_comment=f"taxisim nonstationary {args.scenario}: sigma(s) by the frozen-speed PEM "
+                                 f"({args.pavement}, {args.coherence}, {args.band[0]:g}-{args.band[1]:g} Hz)"
+                                 + ("" if ens is None else
+                                    f"\nensemble of {args.ensemble} {args.engine} runs ({args.mode}): window sigma "
+                                    f"and 95 % chi-square interval of the window holding s"))
+        write_json(tmp / "summary.json", summary)
+        ordered = [results["takeoff"], results["landing"]]
+        fig = plot_maps(ordered, MAIN_RESPONSES,
+                        title=f"{acs[args.scenario].name}, {args.pavement}: evolutionary PSDs (frozen speed)")
+        fig.savefig(tmp / "maps.png", dpi=100)
+        fig = plot_sigma(ordered, None if ens is None else {args.scenario: ens}, MAIN_RESPONSES)
+        fig.savefig(tmp / "sigma.png", dpi=100)
+        if ens is not None:
+            win = {"s0_m": ens.edges_m[:, 0], "s1_m": ens.edges_m[:, 1], "analysed": ens.analysed.astype(float)}
+            for k in MAIN_RESPONSES:
+                win.update({f"{k}_frozen": np.sqrt(ens.prediction.variance[k]),
+                            f"{k}_dof": ens.prediction.dof[k], f"{k}_ensemble": np.sqrt(ens.mean[k]),
+                            f"{k}_ensemble_lo": np.sqrt(ens.ci_lo[k]), f"{k}_ensemble_hi": np.sqrt(ens.ci_hi[k]),
+                            f"{k}_inside": ens.inside[k].astype(float)})
+            write_csv(tmp / "windows.csv", win, header_comment="ensemble windows: frozen window-mean sigma, "
+                                                               "ensemble sigma and its 95 % interval")
+    print(f"{args.scenario}: {evo.s_m.size} positions {evo.s_m[0]:g}-{evo.s_m[-1]:g} m, "
+          f"v {evo.speed_mps.min() * 3.6:.0f}-{evo.speed_mps.max() * 3.6:.0f} km/h; {evo.condition['positions']}")
+    print(f"  {'response':<8} {'max sigma':>11} {'at s [m]':>9}")
+    for k in MAIN_RESPONSES:
+        print(f"  {k:<8} {summary['max_sigma'][k]:11.4g} {summary['s_at_max_sigma_m'][k]:9.0f}")
+    if ens is not None:
+        frac = ens.summary()["fraction_inside"]
+        print(f"ensemble ({args.ensemble} runs, {args.engine}, {args.mode}): windows inside the 95 % interval "
+              + ", ".join(f"{k} {frac[k]:.0%}" for k in MAIN_RESPONSES))
+    extra = ", windows.csv" if ens is not None else ""
+    print(f"wrote {args.out}/maps.png, sigma.png, sigma.csv, summary.json{extra}")
+    return 0
