@@ -1,0 +1,78 @@
+"""Tests of ``taxisim mc``."""
+import csv
+import json
+
+import pytest
+
+from mbs.cli import main
+from psd_reference.montecarlo import GROUPS, RESPONSES
+
+
+def run_cli(*args):
+    return main(["mc", *map(str, args)])
+
+
+def test_pem_study_writes_table_chart_and_json(tmp_path, capsys):
+    out = tmp_path / "mc"
+    assert run_cli("--samples", 4, "--seed", 3, "--out", out) == 0
+    data = json.loads((out / "mc.json").read_text())
+    assert data["samples"] == 4 and data["seed"] == 3 and data["nonlinear"] is False
+    assert list(data["cov"]) == list(GROUPS)
+    for g in GROUPS:
+        assert set(data["cov"][g]) == set(RESPONSES)
+    rows = list(csv.DictReader(open(out / "mc.csv")))
+    assert [r["group"] for r in rows] == list(GROUPS)
+    assert float(rows[0]["CGA"]) == pytest.approx(data["cov"]["Ms"]["CGA"], rel=1e-9)
+    assert (out / "mc_cov.png").read_bytes()[:4] == b"\x89PNG"
+    assert "Cmain" in capsys.readouterr().out
+
+
+def test_same_seed_same_table_any_worker_count(tmp_path):
+    assert run_cli("--samples", 3, "--seed", 5, "--groups", "Ms", "all", "--out", tmp_path / "a") == 0
+    assert run_cli("--samples", 3, "--seed", 5, "--groups", "Ms", "all", "--workers", 2,
+                   "--out", tmp_path / "b") == 0
+    a = json.loads((tmp_path / "a" / "mc.json").read_text())
+    b = json.loads((tmp_path / "b" / "mc.json").read_text())
+    assert a["cov"] == b["cov"] and list(a["cov"]) == ["Ms", "all"]
+
+
+def test_random_roughness_adds_the_roughness_case(tmp_path):
+    assert run_cli("--samples", 3, "--random-roughness", "--groups", "roughness", "Ms",
+                   "--out", tmp_path / "r") == 0
+    data = json.loads((tmp_path / "r" / "mc.json").read_text())
+    assert data["random_roughness"] is True and list(data["cov"]) == ["roughness", "Ms"]
+    assert "uniform" in data["roughness_distribution"]
+
+
+@pytest.mark.parametrize("args, message", [
+    (("--samples", 1), "at least 2"),
+    (("--workers", 0), "--workers"),
+    (("--groups", "Mz"), "unknown group 'Mz'"),
+    (("--random-roughness", "--pavement", "iso-c"), "needs a pavement with ranges"),
+    (("--random-roughness", "--nonlinear"), "PEM option"),
+    (("--cov", -1), "--cov"),
+    (("--nonlinear", "--duration", 5), "lead-in"),
+    (("--aircraft", "nope"), "unknown aircraft"),
+])
+def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, args, message):
+    out = tmp_path / "x"
+    assert run_cli(*args, "--out", out) == 2
+    assert message in capsys.readouterr().err
+    assert not out.exists()
+
+
+def test_nonlinear_study_runs_exudyn_and_resumes(tmp_path, capsys):
+    out = tmp_path / "nl"
+    args = ("--nonlinear", "--samples", 2, "--groups", "Cn", "--duration", 12.5, "--out", out)
+    assert run_cli(*args) == 0
+    lines = (out / "samples.jsonl").read_text().splitlines()
+    assert len(lines) == 3 and json.loads(lines[0])["header"]["run"]["duration_s"] == 12.5
+    first = json.loads((out / "mc.json").read_text())
+    assert first["nonlinear"] is True and set(first["cov"]["Cn"]) == set(RESPONSES)
+    assert first["cov"]["Cn"]["NGDLC"] > 0
+    assert run_cli(*args) == 0  # everything is on disk: nothing is run again
+    assert (out / "samples.jsonl").read_text().splitlines() == lines
+    assert json.loads((out / "mc.json").read_text())["cov"] == first["cov"]
+    capsys.readouterr()
+    assert run_cli(*args[:-2], "--seed", 9, "--out", out) == 2
+    assert "another study" in capsys.readouterr().err
