@@ -16,6 +16,7 @@ SUBCOMMAND_MODULES = (
     "mbs.cli_profile",
     "mbs.cli_run",
     "mbs.cli_validate",
+    "mbs.cli_mc",
     "mbs.cli_nonstationary",
 )
 
