@@ -130,6 +130,18 @@ def _finish(ac, profile: Profile, wheel_tracks, provenance: dict, contact_length
                            x_start=x_start, provenance=provenance, contact_length=contact_length or None)
 
 
+def from_profile(ac, profile: Profile, wheel_tracks=None, provenance: dict | None = None,
+                 contact_length: float | None = None) -> WheelExcitation:
+    """Use a profile as it is (no preprocessing): 3 tracks are (n, r, l), 1 track serves every wheel."""
+    if wheel_tracks is None:
+        wheel_tracks = (0, 0, 0) if profile.ntracks == 1 else (0, 1, 2)
+    if max(wheel_tracks) >= profile.ntracks:
+        raise ValueError(f"wheel tracks {wheel_tracks} need {max(wheel_tracks) + 1} profile tracks, "
+                         f"the profile has {profile.ntracks}")
+    prov = {"source": "profile", **profile.provenance} if provenance is None else provenance
+    return _finish(ac, profile, wheel_tracks, prov, contact_length)
+
+
 def synthesised(ac, model, distance: float, seed=1, dx: float = DEFAULT_DX, band=DEFAULT_BAND,
                 coherence: str = "isotropic", amplitudes: str = "random-phase",
                 taper_length: float = DEFAULT_TAPER, contact_length: float | None = None) -> WheelExcitation:

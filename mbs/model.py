@@ -8,8 +8,10 @@ Layout (Exudyn's global frame: X forward, Y to the LEFT, Z up; SPEC's y points r
 - struts: ``ObjectConnectorSpringDamper`` from an airframe point to the wheel, law of SPEC section 5
   (symbolic user function, evaluated in C++);
 - tyres: ``ObjectConnectorCoordinateSpringDamper`` from the ground to the wheel's Z coordinate,
-  ``Ft = max(0, Wt + k y + c y')`` with ``y = q - z`` (symbolic user function) so that a wheel can leave
-  the ground; the linear mode drops the clip (the tyre may pull);
+  ``Ft = max(0, Wt + k y + c y')`` with ``y = q - z`` (symbolic user function), and 0 while the tyre is not
+  deflected (``Wt/k + y <= 0``), so that a wheel can leave the ground and carries nothing while airborne
+  (SPEC's formula alone would let the damper term push a falling wheel before it touches down); the linear
+  mode drops both conditions (the tyre may pull);
 - road: the elevation q under each wheel enters the tyre functions through symbolic variables holding one
   cubic piece in time per step (:class:`_RoadVariables`), set by the driver once per step; no Python runs
   inside the force evaluations (EXUDYN_NOTES: run time is set by how often Python is entered).
@@ -231,16 +233,20 @@ def _tyre_function(preload: float, k: float, c: float, road, i: int, clip: bool)
     """CoordinateSpringDamper force of a tyre on the wheel's Z coordinate z (marker 1; ground marker 0).
 
     Tyre force ``Ft = Wt + k (q - z) + c (q' - z')`` pushes the wheel up; the connector returns the
-    left-hand-side force ``-Ft``. Nonlinear mode clips ``Ft`` at 0 (the wheel leaves the ground).
+    left-hand-side force ``-Ft``. Nonlinear mode: ``Ft = max(0, ...)`` (SPEC section 5) while the tyre is
+    deflected (``Wt/k + q - z > 0``), 0 when it is not (the wheel is off the ground).
     """
     import exudyn as exu
     esym = exu.symbolic
 
     def tyre_force(mbs, t, itemNumber, displacement, velocity, stiffness, damping, offset):
         q, dq = road.expressions(i, t)
-        f = preload + k * (q - displacement) + c * (dq - velocity)
+        deflection = preload / k + (q - displacement)
+        f = k * deflection + c * (dq - velocity)
         if clip:
-            f = esym.max(f, 0.0 * f)
+            # no pull, and no force while the tyre is not deflected (airborne): without the second
+            # condition the damper term c y' would push a falling wheel before it touches the ground
+            f = esym.IfThenElse(deflection > 0.0, esym.max(f, 0.0 * f), 0.0 * f)
         return -f
 
     return tyre_force

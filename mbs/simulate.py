@@ -244,19 +244,20 @@ def run(ac, scenario, excitation, mode: str = "nonlinear", laws=None, step: floa
     ti.explicit.computeEndOfStepAccelerations = False
     ss.solution.file.write = False
     ss.solution.sensors.writePeriod = output_dt
-    ss.displayComputationTime = False
-    ss.displayStatistics = False
+    ss.show.computationTime = False
+    ss.show.statistics = False
     t0 = time.perf_counter()
     failure = None
+    warn_state = exu.config.suppressWarnings
     try:
-        exu.SuppressWarnings(True)
+        exu.config.suppressWarnings = True  # e.g. "memory allocations in every step" (our PreStep)
         ok = mbs.SolveDynamic(ss, solverType=exu.DynamicSolverType.RK44)
         if ok is False:
             failure = "the solver stopped"
     except Exception as exc:  # Exudyn raises its own error types from C++
         failure = f"the solver raised {type(exc).__name__}: {str(exc).strip().splitlines()[0] if str(exc) else ''}"
     finally:
-        exu.SuppressWarnings(False)
+        exu.config.suppressWarnings = warn_state
     t_solve = time.perf_counter() - t0
     if progress is not None:
         progress(nsteps, nsteps)

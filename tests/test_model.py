@@ -189,6 +189,24 @@ def test_symbolic_strut_and_tyre_functions_equal_the_numpy_laws(ac):
         assert ft == pytest.approx(expect_t, rel=1e-9, abs=1e-6)
 
 
+def test_airborne_tyre_carries_nothing_even_when_falling(ac):
+    """Above the ground (deflection <= 0) the tyre force is 0 although the damper term c y' would push."""
+    model = build_model(ac, "nonlinear", laws=_laws(ac))
+    mbs = model.mbs
+    q = mbs.systemData.GetODE2Coordinates()
+    v = mbs.systemData.GetODE2Coordinates_t()
+    lift = static_loads(ac)[0] / ac.kn + 0.01  # nose wheel 1 cm above the undeformed-tyre contact
+    q[6], v[6] = lift, -5.0  # falling fast: c*5 m/s = 6.6e5 N > k*0.01 m
+    mbs.systemData.SetODE2Coordinates(q)
+    mbs.systemData.SetODE2Coordinates_t(v)
+    assert ac.cn * 5.0 > ac.kn * 0.01
+    assert mbs.GetObjectOutput(model.objects["tyres"][0], exu.OutputVariableType.Force) == 0.0
+    q[6] = lift - 0.02  # touching: 1 cm deflected, the law applies
+    mbs.systemData.SetODE2Coordinates(q)
+    f = -mbs.GetObjectOutput(model.objects["tyres"][0], exu.OutputVariableType.Force)
+    assert f == pytest.approx(ac.kn * 0.01 + ac.cn * 5.0, rel=1e-9)
+
+
 def test_two_models_keep_their_own_road_variables(ac):
     """Each model owns its symbolic road variables: setting one does not move the other's tyres."""
     a = build_model(ac, "linear", road=(0.0, 0.0, 0.0))

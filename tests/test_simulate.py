@@ -1,0 +1,198 @@
+"""Time-domain runs: step response against an independent matrix-exponential solution, lift-off,
+statistics definitions, solver failure."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.linalg import expm
+
+pytest.importorskip("exudyn")
+
+from profiles.profile_io import Profile  # noqa: E402
+from profiles.psd_models import get_preset  # noqa: E402
+from psd_reference.aircraft import load_aircraft, static_loads  # noqa: E402
+from psd_reference.linear_model import system_matrices  # noqa: E402
+from mbs import excitation, scenarios, simulate  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def ac():
+    return load_aircraft("b737-800", "taxi")
+
+
+class SmoothStepInputs:
+    """Analytic wheel inputs: q_j = Q_j (3 s^2 - 2 s^3), s = t/Tr on [0, Tr], then Q_j (a C1 step)."""
+
+    provenance = {"source": "test: smooth step"}
+    contact_length = None
+
+    def __init__(self, amplitude, rise, speed):
+        self.Q = np.asarray(amplitude, float)
+        self.rise = rise
+        self.speed = speed
+
+    def check_distance(self, distance):
+        pass
+
+    def time_inputs(self, s, v):
+        t = np.asarray(s, float) / self.speed
+        x = np.clip(t / self.rise, 0.0, 1.0)[:, None]
+        q = self.Q * (3 * x**2 - 2 * x**3)
+        dq = self.Q * (6 * x - 6 * x**2) / self.rise
+        return q, dq
+
+
+def _reference_step_response(ac, amplitude, rise, t):
+    """SPEC section 2's linear model under the smooth step, integrated exactly by matrix exponentials.
+
+    State y = [X, X'] with y' = A y + B u, u = [q, q']; on [0, Tr] u is a cubic in t, carried exactly by
+    the augmented system z = [y, 1, t, t^2, t^3]; after Tr, u is constant.
+    """
+    sysm = system_matrices(ac)
+    n = 6
+    Minv = np.linalg.inv(sysm.M)
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-Minv @ sysm.K, -Minv @ sysm.C]])
+    B = np.vstack([np.zeros((n, 6)), Minv @ np.hstack([sysm.Kt, sysm.Ct])])
+    Q = np.asarray(amplitude, float)
+    # q = Q (3 t^2/Tr^2 - 2 t^3/Tr^3), q' = Q (6 t/Tr^2 - 6 t^2/Tr^3) in the basis [1, t, t^2, t^3]
+    U = np.zeros((6, 4))
+    U[:3, 2] = 3 * Q / rise**2
+    U[:3, 3] = -2 * Q / rise**3
+    U[3:, 1] = 6 * Q / rise**2
+    U[3:, 2] = -6 * Q / rise**3
+    N = np.diag([1.0, 2.0, 3.0], k=-1)  # d/dt [1, t, t^2, t^3] = N @ [1, t, t^2, t^3]
+    Aug = np.block([[A, B @ U], [np.zeros((4, 12)), N]])
+    z0 = np.concatenate([np.zeros(12), [1.0, 0.0, 0.0, 0.0]])
+    u_end = np.concatenate([Q, np.zeros(3)])
+    A2 = np.block([[A, (B @ u_end)[:, None]], [np.zeros((1, 13))]])
+    dt = t[1] - t[0]
+    n_rise = int(round(rise / dt))
+    assert abs(n_rise * dt - rise) < 1e-12 and np.allclose(np.diff(t), dt)
+    step1, step2 = expm(Aug * dt), expm(A2 * dt)  # exact one-interval propagators
+    out = np.empty((t.size, 12))
+    acc = np.empty((t.size, 6))
+    z = z0.copy()
+    w = None
+    for k in range(t.size):
+        if k <= n_rise:
+            y, u = z[:12], U @ z[12:]
+            if k == n_rise:
+                w = np.concatenate([z[:12], [1.0]])
+            z = step1 @ z
+        else:
+            w = step2 @ w
+            y, u = w[:12], u_end
+        out[k] = y
+        acc[k] = (A @ y + B @ u)[6:]
+    return out, acc
+
+
+def test_linear_step_response_matches_matrix_exponential(ac):
+    """Linear mode (Table 2 laws) under a 20 ms smooth step of the nose and right-main roads."""
+    amplitude = (0.01, 0.004, 0.0)
+    rise, speed, duration = 0.02, 1.0, 3.0
+    inputs = SmoothStepInputs(amplitude, rise, speed)
+    res = simulate.run(ac, scenarios.taxi(speed, duration), inputs, mode="linear", output_dt=1e-3)
+    ref, acc = _reference_step_response(ac, amplitude, rise, res.t)
+    pairs = {"zs": ref[:, 0], "theta": ref[:, 1], "phi": ref[:, 2], "CGA": acc[:, 0],
+             "PSA": acc[:, 0] + ac.xp * acc[:, 1],
+             "stroke_n": ref[:, 3] - (ref[:, 0] + ac.d * ref[:, 1]),
+             "stroke_r": ref[:, 4] - (ref[:, 0] - ac.e * ref[:, 1] + ac.b * ref[:, 2])}
+    W = static_loads(ac)
+    q, dq = inputs.time_inputs(res.t * speed, np.full(res.t.size, speed))
+    pairs["NGDLC"] = (ac.kn * (q[:, 0] - ref[:, 3]) + ac.cn * (dq[:, 0] - ref[:, 9])) / W[0]
+    for name, expect in pairs.items():
+        err = np.max(np.abs(res.series[name] - expect)) / np.max(np.abs(expect))
+        assert err < 1e-3, f"{name}: max error {err:.2e} of its peak"
+    # the applied inputs are the analytic ones
+    assert np.max(np.abs(res.q - q)) < 1e-15
+
+
+def _bump_excitation(ac, height, length=2.0, at=60.0, total=400.0):
+    x = np.arange(0.0, total, 0.05)
+    z = np.where(np.abs(x - at) < length / 2, 0.5 * height * (1 + np.cos(2 * np.pi * (x - at) / length)), 0.0)
+    prof = Profile(x=x, tracks=np.vstack([z, z, z]), y_offsets=np.array(ac.wheel_y),
+                   provenance={"test": f"cosine bump {height} m"})
+    return excitation.from_profile(ac, prof)
+
+
+def test_huge_bump_lifts_the_wheels_off_and_is_counted(ac):
+    exc = _bump_excitation(ac, height=0.25)
+    res = simulate.run(ac, scenarios.taxi(100 / 3.6, 6.0), exc, mode="nonlinear")
+    # a 25 cm bump at 100 km/h throws the light nose wheel (static tyre deflection 8 cm) off the ground
+    assert res.liftoff_events["n"] >= 1
+    assert res.liftoff_total == sum(res.liftoff_events.values())
+    for g in "nrl":
+        off = res.series[f"tyre_deflection_{g}"] <= 0
+        assert np.all(res.series[f"tyre_force_{g}"][off] == 0.0)  # an airborne tyre carries nothing
+    # the linear mode's tyre pulls instead (counted the same way, force negative)
+    lin = simulate.run(ac, scenarios.taxi(100 / 3.6, 6.0), exc, mode="linear")
+    assert lin.liftoff_total >= 1
+    assert np.min(lin.series["tyre_force_n"]) < 0
+
+
+def test_typical_roughness_has_no_liftoff_and_matches_pem_roughly(ac):
+    """Default condition for 40 s: no lift-off; band-limited rms near the PEM's (statistical check).
+
+    The rms from ~30 s of record (Welch, 20 s segments) scatters by roughly 1/sqrt(nu/2) ~ 30 % at one
+    sigma for the narrowest-band response (CGA); a factor-2 window is > 2 sigma for every response.
+    """
+    from psd_reference.pem import pem_response
+    sc = scenarios.taxi(100 / 3.6, 40.0)
+    exc = excitation.synthesised(ac, get_preset("asphalt-china"), sc.distance, seed=3)
+    res = simulate.run(ac, sc, exc)
+    assert res.liftoff_total == 0
+    st = simulate.response_statistics(res)
+    pem = pem_response(ac, get_preset("asphalt-china"), 100 / 3.6, spatial_band=(0.01, 10.0))
+    for k in ("CGA", "PSA", "NGDLC", "MGDLC_R"):
+        assert 0.5 < st.rms[k] / pem.rms[k] < 2.0, k
+    # SPEC section 11: the full-band NGDLC is several times its 0.1-30 Hz value (tyre damping)
+    assert st.rms_full["NGDLC"] > 2.0 * st.rms["NGDLC"]
+
+
+def test_solver_divergence_is_an_error_with_the_time_reached(ac):
+    """RK4 at 20 ms is beyond the overdamped wheel modes' stability limit (~5 ms): it must not return NaN."""
+    sc = scenarios.taxi(100 / 3.6, 4.0)
+    exc = excitation.synthesised(ac, get_preset("asphalt-china"), sc.distance, seed=1)
+    with pytest.raises(simulate.SimulationError, match=r"at t = [0-9.]+ s.*smaller step"):
+        simulate.run(ac, sc, exc, step=0.02, output_dt=0.02)
+
+
+def test_step_must_divide_output_interval(ac):
+    sc = scenarios.taxi(10.0, 1.0)
+    exc = excitation.synthesised(ac, get_preset("asphalt-china"), sc.distance, seed=1)
+    with pytest.raises(ValueError, match="must divide the output interval"):
+        simulate.run(ac, sc, exc, step=3e-4)
+
+
+def _fake_result(t, series, stats_start=0.0, dt=1e-3):
+    return simulate.RunResult(t=t, s=t, v=np.ones_like(t), q=np.zeros((t.size, 3)), dq=np.zeros((t.size, 3)),
+                              series=series, liftoff_events={}, zero_force_events={}, stats_start=stats_start,
+                              timing={}, settings={"output_dt_s": dt})
+
+
+def test_statistics_of_a_sine_in_and_out_of_band():
+    """A 5 Hz sine of amplitude A: band rms = rms_full = A/sqrt 2, peak A; at 50 Hz the band rms is ~0."""
+    t = np.arange(0, 70.0, 1e-3)
+    A = 0.3
+    series = {"CGA": A * np.sin(2 * np.pi * 5 * t), "PSA": A * np.sin(2 * np.pi * 50 * t)}
+    st = simulate.response_statistics(_fake_result(t, series, stats_start=10.0), names=("CGA", "PSA"))
+    # 20 s segments hold whole periods: the Hann-windowed density integrates to the mean square exactly,
+    # up to the window's leakage beyond 30 Hz (none for a line at 5 Hz)
+    assert st.rms["CGA"] == pytest.approx(A / np.sqrt(2), rel=1e-6)
+    assert st.rms_full["CGA"] == pytest.approx(A / np.sqrt(2), rel=1e-4)
+    assert st.peak["CGA"] == pytest.approx(A, rel=1e-4)
+    assert st.rms["PSA"] < 1e-6 * A
+    assert st.window[0] == pytest.approx(10.0)
+
+
+def test_welch_degrees_of_freedom():
+    assert simulate.welch_dof(1) == pytest.approx(2.0)
+    # Percival & Walden: 50 %-overlapped Hann segments give ~1.89 dof per segment for many segments
+    assert simulate.welch_dof(1000) / 1000 == pytest.approx(1.895, abs=2e-3)
+
+
+def test_default_step_follows_speed():
+    assert simulate.default_step(100 / 3.6) == pytest.approx(5e-4)
+    assert simulate.default_step(50 / 3.6) == pytest.approx(5e-4)
+    assert simulate.default_step(260 / 3.6) == pytest.approx(1e-3 / 6)
