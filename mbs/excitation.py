@@ -138,7 +138,7 @@ def from_profile(ac, profile: Profile, wheel_tracks=None, provenance: dict | Non
     if max(wheel_tracks) >= profile.ntracks:
         raise ValueError(f"wheel tracks {wheel_tracks} need {max(wheel_tracks) + 1} profile tracks, "
                          f"the profile has {profile.ntracks}")
-    prov = {"source": "profile", **profile.provenance} if provenance is None else provenance
+    prov = {**profile.provenance, "source": "profile"} if provenance is None else provenance
     return _finish(ac, profile, wheel_tracks, prov, contact_length)
 
 
@@ -154,7 +154,7 @@ def synthesised(ac, model, distance: float, seed=1, dx: float = DEFAULT_DX, band
     length = max(length, 2.0 * taper_length + LENGTH_MARGIN)
     prof = synthesize(model, ac.wheel_y, length=length, dx=dx, band=band, seed=seed, amplitudes=amplitudes,
                       coherence=coherence, taper_length=taper_length)
-    prov = {"source": "synthesised", **prof.provenance}
+    prov = {**prof.provenance, "source": "synthesised"}
     exc = _finish(ac, prof, (0, 1, 2), prov, contact_length)
     exc.check_distance(distance)
     return exc
@@ -202,5 +202,6 @@ def measured(ac, profile: Profile, distance: float, highpass_wavelength: float |
         tracks = tracks - tracks[:, :1]  # start on the level of the first station
         steps.append({"step": "offset", "to": "first station"})
     prof = profile.replace(tracks=tracks, provenance_step={"step": "replay preprocessing", "steps": steps})
-    prov = {"source": "measured", **profile.provenance, "preprocessing": steps}
+    prov = {**profile.provenance, "file": profile.provenance.get("source"), "source": "measured",
+            "preprocessing": steps}
     return _finish(ac, prof, wheel_tracks, prov, contact_length)
