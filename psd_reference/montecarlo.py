@@ -391,6 +391,12 @@ def _scaled_table(ac: Aircraft, factors: dict, n: int) -> dict:
 _CONTEXT: dict = {}
 
 
+def _set_context(ctx: dict) -> None:
+    """Pool initializer: the study's shared inputs (aircraft, grid, pseudo-excitations, draws)."""
+    _CONTEXT.clear()
+    _CONTEXT.update(ctx)
+
+
 def _run_job(job):
     """One job of the study (module level, so a process pool can run it): (key, start, variances)."""
     ctx = _CONTEXT
@@ -501,8 +507,7 @@ def monte_carlo_study(ac: Aircraft, samples: int = DEFAULT_SAMPLES, seed: int = 
             jobs.extend((case, s, min(s + BLOCK, samples)) for s in range(0, samples, BLOCK))
     jobs.sort(key=lambda j: j[0] in STRUCTURAL_GROUPS)  # the long jobs first
     variance = {c: np.empty((samples, 4)) for c in cases}
-    _CONTEXT.clear()
-    _CONTEXT.update(ctx)
+    _set_context(ctx)
     try:
         if workers == 1:
             results = map(_run_job, jobs)
@@ -511,8 +516,10 @@ def monte_carlo_study(ac: Aircraft, samples: int = DEFAULT_SAMPLES, seed: int = 
                 if progress:
                     progress(len(v))
         else:
-            mp = multiprocessing.get_context("fork")
-            with ProcessPoolExecutor(workers, mp_context=mp) as pool:
+            # fork shares the context for free; elsewhere the initializer sends it once per worker
+            methods = multiprocessing.get_all_start_methods()
+            mp = multiprocessing.get_context("fork" if "fork" in methods else None)
+            with ProcessPoolExecutor(workers, mp_context=mp, initializer=_set_context, initargs=(ctx,)) as pool:
                 for case, start, v in pool.map(_run_job, jobs):
                     variance[case][start:start + len(v)] = v
                     if progress:
