@@ -257,17 +257,28 @@ def run_nonlinear_study(study: NonlinearStudy, fn, path, executor=None, workers:
             own = executor is None
             pool = ProcessPoolExecutor(workers, mp_context=mp_context) if own else executor
             futures = {}
+            failure = None
             try:
                 futures = {pool.submit(fn, task): task for task in todo}
                 for fut in as_completed(futures):
+                    if fut.cancelled():
+                        continue
+                    if fut.exception() is not None:
+                        if failure is None:  # stop starting new samples; keep those already running
+                            failure = fut.exception()
+                            for f in futures:
+                                f.cancel()
+                        continue
                     record(futures[fut], fut.result())
-            except BaseException:
+            except BaseException:  # interrupted here (Ctrl-C): nothing more is written
                 for f in futures:
                     f.cancel()
                 raise
             finally:
                 if own:
                     pool.shutdown(wait=True, cancel_futures=True)
+            if failure is not None:
+                raise failure
     return collect(study, read_results(path, study))
 
 
