@@ -28,6 +28,7 @@ SPEC.md sections 2, 3, 6, 8, 10. Woodbury M.A. (1950), "Inverting modified matri
 """
 from __future__ import annotations
 
+import dataclasses
 import multiprocessing
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
@@ -95,6 +96,9 @@ def draw_roughness(rng: np.random.Generator, n: int, pavement: str, params=None)
     ranges = roughness_ranges(pavement)
     typical = get_preset(pavement).params
     names = tuple(ranges) if params is None else tuple(params)
+    unknown = [k for k in names if k not in ranges]
+    if unknown:
+        raise ValueError(f"unknown roughness parameter {unknown[0]!r} of {pavement}; valid: {', '.join(ranges)}")
     out = {}
     for k in ranges:  # fixed order: the stream does not depend on ``params``
         lo, hi = ranges[k]
@@ -105,7 +109,6 @@ def draw_roughness(rng: np.random.Generator, n: int, pavement: str, params=None)
 
 def roughness_model(pavement: str, values: dict):
     """The preset's PSD model with some parameters replaced."""
-    import dataclasses
     return dataclasses.replace(get_preset(pavement), **values)
 
 

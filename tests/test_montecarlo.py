@@ -185,5 +185,7 @@ def test_errors():
         mc.monte_carlo_study(ac, samples=3, pavement="iso-c", random_roughness=True, **COARSE)
     with pytest.raises(ValueError, match="needs a roughness pavement"):
         mc.monte_carlo_study(ac, samples=3, cases=("roughness",), **COARSE)
+    with pytest.raises(ValueError, match="unknown roughness parameter 'C1' of asphalt-china"):
+        mc.monte_carlo_study(ac, samples=3, random_roughness=True, roughness_params=("C1",), **COARSE)
     with pytest.raises(ValueError, match="workers"):
         mc.monte_carlo_study(ac, samples=3, workers=0, **COARSE)
