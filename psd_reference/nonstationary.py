@@ -618,10 +618,16 @@ def finite_window_factor(freq, psd, duration_s) -> np.ndarray:
     """
     freq = np.asarray(freq, dtype=float)
     psd = np.atleast_2d(np.asarray(psd, dtype=float))
-    T = np.broadcast_to(np.asarray(duration_s, dtype=float), (psd.shape[0],))
+    T = np.atleast_1d(np.asarray(duration_s, dtype=float))
+    if psd.shape[0] == 1 and T.size > 1:
+        psd = np.repeat(psd, T.size, axis=0)
+    T = np.broadcast_to(T, (psd.shape[0],))
     wts = trapezoid_weights(freq)
     dtau = 1.0 / (8.0 * freq[-1])  # 8 points a period of the highest frequency: trapezoid error ~1e-3
-    ntau = int(math.ceil(T.max() / dtau)) + 1
+    # R from a grid of step df repeats every 1/df: integrate lags up to half of that (R has decayed there
+    # for any PSD the grid resolves)
+    tau_cap = 0.5 / float(np.min(np.diff(freq)))
+    ntau = int(math.ceil(min(T.max(), tau_cap) / dtau)) + 1
     out = np.empty(psd.shape[0])
     chunk = max(1, int(4e6 // freq.size))
     R = np.empty((psd.shape[0], ntau))
@@ -631,7 +637,7 @@ def finite_window_factor(freq, psd, duration_s) -> np.ndarray:
     full = (psd * psd) @ wts
     tau = dtau * np.arange(ntau)
     for i in range(psd.shape[0]):
-        sel = tau <= T[i]
+        sel = tau <= min(T[i], tau_cap)
         g = (1.0 - tau[sel] / T[i]) * R[i, sel] ** 2
         out[i] = 4.0 * np.trapezoid(g, tau[sel]) / full[i] if full[i] > 0 else 1.0
     return out

@@ -7,7 +7,7 @@ from profiles.psd_models import ISO8608PSD, TabulatedPSD, get_preset
 from psd_reference.aircraft import load_aircraft, static_loads
 from psd_reference.linear_model import response_key
 from psd_reference.nonstationary import (LANDING, TAKEOFF, RunwayRun, chi2_interval, constant_speed_run,
-                                         default_positions, evolutionary_psd, get_scenario, memory_time,
+                                         default_positions, finite_window_factor, evolutionary_psd, get_scenario, memory_time,
                                          scenario_aircraft, variance_confidence_interval, window_edges,
                                          window_prediction)
 from psd_reference.pem import pem_response
@@ -147,10 +147,15 @@ def test_window_prediction_stationary_closed_form():
     edges = window_edges(0.0, 400.0, 100.0)
     assert edges.tolist() == [[0, 100], [100, 200], [200, 300], [300, 400]]
     pred = window_prediction(evo, edges)
+    long = window_prediction(evo, edges, finite_window=False)
     np.testing.assert_allclose(pred.duration_s, 5.0)
     for name in MAIN:
         np.testing.assert_allclose(pred.variance[name], evo.variance[name][0], rtol=1e-12)
-        np.testing.assert_allclose(pred.dof[name], 2 * evo.stat_bandwidth_hz[name][0] * 5.0, rtol=1e-12)
+        np.testing.assert_allclose(long.dof[name], 2 * evo.stat_bandwidth_hz[name][0] * 5.0, rtol=1e-12)
+        # a 5 s window is not much longer than the correlation time: fewer samples of scatter, more dof
+        c = finite_window_factor(evo.freq, evo.psd[name][0], 5.0)
+        assert 0.5 < c[0] < 1.0
+        np.testing.assert_allclose(pred.dof[name], long.dof[name] / c[0], rtol=1e-12)
         # B_e = (int S)^2 / int S^2 lies between 0 and the band width
         assert 0 < evo.stat_bandwidth_hz[name][0] < 29.9
     lo, hi = pred.interval("CGA", n_runs=4)
