@@ -6,9 +6,10 @@ function hands the 13 numbers of the next piece to the tyres' symbolic functions
 step, no Python in the force evaluations). The explicit RK4 stages therefore see the C1 input exactly
 as tabulated, and the output samples are the profile's spline values themselves.
 
-Outputs (SPEC section 3) are formed from what the model computed at each output instant: strut forces and
-geometry from connector sensors, tyre forces from the tyre connectors, and the accelerations from Newton's
-equations of SPEC section 2 with those forces: ``CGA = (sum Fz_i + F_L)/Ms - g`` (exact for the rigid body's
+Outputs (SPEC section 3) are formed from the state Exudyn writes every output interval (one binary row of
+all coordinates and velocities, cheaper than a sensor per quantity): the exact strut geometry, the same
+force laws as the connectors (checked against Exudyn's connector forces in the tests), and the
+accelerations from Newton's equations of SPEC section 2 with those forces: ``CGA = (sum Fz_i + F_L)/Ms - g`` (exact for the rigid body's
 heave) and ``theta'' = (d Fn - e Fr - e Fl)/Ip`` (small-angle pitch), ``PSA = CGA + xp theta''``. This
 avoids Exudyn's extra end-of-step acceleration evaluation (a fifth force evaluation per RK4 step).
 
@@ -19,6 +20,9 @@ SPEC.md sections 3, 9, 11; EXUDYN_NOTES.md.
 from __future__ import annotations
 
 import math
+import os
+import shutil
+import tempfile
 import time
 from dataclasses import dataclass, field
 
@@ -156,7 +160,8 @@ def count_onsets(flag) -> int:
 
 
 def run(ac, scenario, excitation, mode: str = "nonlinear", laws=None, step: float | None = None,
-        output_dt: float = OUTPUT_DT, progress=None, progress_every: int = 2000) -> RunResult:
+        output_dt: float = OUTPUT_DT, progress=None, progress_every: int = 2000,
+        check_forces: bool = False) -> RunResult:
     """Simulate a scenario on an excitation.
 
     Parameters
@@ -173,6 +178,10 @@ def run(ac, scenario, excitation, mode: str = "nonlinear", laws=None, step: floa
         Output interval [s].
     progress : callable(done_steps, total_steps), optional
         Called every ``progress_every`` steps from the PreStep function.
+    check_forces : bool
+        Also record Exudyn's connector forces and its end-of-step airframe accelerations, and store the
+        largest relative differences from the forces and accelerations formed from the states in
+        ``settings["force_check_max_rel"]`` (for tests).
 
     Raises
     ------
@@ -210,7 +219,8 @@ def run(ac, scenario, excitation, mode: str = "nonlinear", laws=None, step: floa
 
     model = build_model(ac, mode, laws=laws, lift=lift0, road=q_grid[0], road_velocity=dq_grid[0], sensors=False)
     mbs = model.mbs
-    _add_run_sensors(model, exu)
+    if check_forces:
+        _add_check_sensors(model, exu)
     mbs.Assemble()
     set_row = _row_setter(model.road.setters)
     set_row(rows[0])
@@ -241,9 +251,10 @@ def run(ac, scenario, excitation, mode: str = "nonlinear", laws=None, step: floa
     ti.numberOfSteps = nsteps
     ti.endTime = duration
     ti.verboseMode = 0
-    ti.explicit.computeEndOfStepAccelerations = False
-    ss.solution.file.write = False
-    ss.solution.sensors.writePeriod = output_dt
+    ti.explicit.computeEndOfStepAccelerations = bool(check_forces)  # a 5th evaluation per step
+    tmpdir = tempfile.mkdtemp(prefix="taxisim-run-")
+    solfile = os.path.join(tmpdir, "solution.bin")
+    _solution_file_settings(ss, solfile, output_dt)
     ss.show.computationTime = False
     ss.show.statistics = False
     t0 = time.perf_counter()
@@ -261,13 +272,16 @@ def run(ac, scenario, excitation, mode: str = "nonlinear", laws=None, step: floa
     t_solve = time.perf_counter() - t0
     if progress is not None:
         progress(nsteps, nsteps)
-    if failure:
-        raise SimulationError(f"{failure} at t = {state['t']:.4f} s of {duration:g} s; "
-                              f"{_hint(step, mode)}", state["t"])
-
-    t1 = time.perf_counter()
+    try:
+        if failure:
+            raise SimulationError(f"{failure} at t = {state['t']:.4f} s of {duration:g} s; "
+                                  f"{_hint(step, mode)}", state["t"])
+        t1 = time.perf_counter()
+        sol = read_binary_solution(solfile)
+    finally:
+        shutil.rmtree(tmpdir, ignore_errors=True)
     result = _collect(model, scenario, excitation, t_grid[::ratio], s_grid[::ratio], v_grid[::ratio],
-                      q_grid[::ratio], dq_grid[::ratio], step, output_dt, mode)
+                      q_grid[::ratio], dq_grid[::ratio], sol, step, output_dt, mode, check_forces)
     t_post = time.perf_counter() - t1
     timing = {"build_s": t_build, "solve_s": t_solve, "post_s": t_post}
     return RunResult(**{**result, "timing": timing})
@@ -278,70 +292,161 @@ def _hint(step, mode) -> str:
             + ("" if mode == "linear" else "; a harsh input can also drive the quadratic strut dampers stiff"))
 
 
-def _add_run_sensors(model, exu) -> None:
-    """Connector sensors the outputs are formed from (stored internally, no files)."""
+def _add_check_sensors(model, exu) -> None:
+    """Connector force sensors (stored internally) to check the outputs formed from the states."""
     import exudyn.itemInterface as ei
     mbs = model.mbs
     ovt = exu.OutputVariableType
-    sens = {}
-
-    def add(name, obj, var):
-        sens[name] = mbs.AddSensor(ei.SensorObject(objectNumber=obj, writeToFile=False, storeInternal=True,
-                                                   outputVariableType=var))
-
     for g, o_s, o_t in zip(GEAR_NAMES, model.objects["struts"], model.objects["tyres"]):
-        add(f"strut_f_{g}", o_s, ovt.ForceLocal)
-        add(f"strut_d_{g}", o_s, ovt.Displacement)
-        add(f"strut_v_{g}", o_s, ovt.Velocity)
-        add(f"tyre_f_{g}", o_t, ovt.Force)
-        add(f"tyre_d_{g}", o_t, ovt.Displacement)
-        add(f"tyre_v_{g}", o_t, ovt.Velocity)
-    sens["air_q"] = mbs.AddSensor(ei.SensorNode(nodeNumber=model.nodes["airframe"], writeToFile=False,
-                                                storeInternal=True, outputVariableType=ovt.Coordinates))
-    model.sensors.update(sens)
+        model.sensors[f"strut_f_{g}"] = mbs.AddSensor(ei.SensorObject(
+            objectNumber=o_s, writeToFile=False, storeInternal=True, outputVariableType=ovt.ForceLocal))
+        model.sensors[f"tyre_f_{g}"] = mbs.AddSensor(ei.SensorObject(
+            objectNumber=o_t, writeToFile=False, storeInternal=True, outputVariableType=ovt.Force))
+    model.sensors["air_acc"] = mbs.AddSensor(ei.SensorNode(
+        nodeNumber=model.nodes["airframe"], writeToFile=False, storeInternal=True,
+        outputVariableType=ovt.Coordinates_tt))
 
 
-def _collect(model, scenario, excitation, t, s, v, q, dq, step, output_dt, mode) -> dict:
-    mbs = model.mbs
+def _solution_file_settings(ss, path: str, output_dt: float) -> None:
+    """Exudyn writes coordinates and velocities every output interval to a binary file, in C++.
+
+    One write per output of the whole state is much cheaper than a sensor per quantity.
+    """
+    f = ss.solution.file
+    f.write = True
+    f.binary = True
+    f.name = path
+    f.writePeriod = output_dt
+    f.export.velocities = True
+    f.export.accelerations = False
+    f.export.algebraicCoordinates = False
+    f.export.dataCoordinates = False
+    f.export.ODE1Velocities = False
+    ss.solution.sensors.writePeriod = output_dt
+
+
+def read_binary_solution(path) -> np.ndarray:
+    """Rows [t, ODE2 coordinates, ODE2 velocities] of an Exudyn binary solution file (fixed row size).
+
+    Equivalent to ``exudyn.utilities.LoadSolutionFile`` for this layout (tested), but vectorised: the
+    header gives the Index and Real sizes; every row after it is an Index count n followed by n Reals;
+    the data end with n = -1.
+    """
+    raw = np.fromfile(path, dtype=np.uint8)
+    tag = b"EndOfHeader"
+    pos = raw.tobytes().find(tag)
+    if raw[:6].tobytes() != b"EXUBIN" or pos < 0:
+        raise SimulationError(f"{path}: not an Exudyn binary solution file", 0.0)
+    isize, rsize = int(raw[7]), int(raw[8])
+    itype = {4: "<i4", 8: "<i8"}[isize]
+    rtype = {4: "<f4", 8: "<f8"}[rsize]
+    body = raw[pos + len(tag):]
+    n = int(np.frombuffer(body[:isize].tobytes(), dtype=itype)[0])
+    rowbytes = isize + rsize * n
+    nrows = body.size // rowbytes
+    rec = np.frombuffer(body[:nrows * rowbytes].tobytes(), dtype=np.dtype([("n", itype), ("v", rtype, (n,))]))
+    ok = rec["n"] == n
+    last = int(np.argmin(ok)) if not ok.all() else nrows
+    return np.array(rec["v"][:last], dtype=float)
+
+
+def gear_kinematics(ac, X, V):
+    """Strut stroke and rate, and the strut's vertical direction factor, from the Exudyn state (exact).
+
+    X, V : (nt, 9) airframe coordinates (x, y, z, rot_X, rot_Y, rot_Z) and the three wheel coordinates,
+    and their rates. The airframe point p = (px, py, 0) is at ``r + Rx(alpha) Ry(beta) p`` (rot_Z = 0 is
+    held) and moves with ``omega = (alpha', beta' cos alpha, beta' sin alpha)``; the wheel is at
+    ``(px, py, -L0) + (0, 0, z)`` relative to the reference CG point.
+
+    Returns
+    -------
+    stroke, stroke_rate, cos_z : (nt, 3) each [m], [m/s], [-]
+        Compression L0 - L, its rate, and -dz/L (the share of the strut force that is vertical).
+    """
+    from .model import exudyn_y
+    al, be = X[:, 3], X[:, 4]
+    dal, dbe = V[:, 3], V[:, 4]
+    ca, sa, cb, sb = np.cos(al), np.sin(al), np.cos(be), np.sin(be)
+    stroke, rate, cosz = (np.empty((X.shape[0], 3)) for _ in range(3))
+    for i in range(3):
+        px, py = ac.wheel_x[i], exudyn_y(ac.wheel_y[i])
+        # A p with A = Rx(al) Ry(be), p = (px, py, 0)
+        ap = np.column_stack([px * cb, py * ca + px * sa * sb, py * sa - px * ca * sb])
+        omega = np.column_stack([dal, dbe * ca, dbe * sa])
+        att = ap + X[:, 0:3]
+        att_v = np.cross(omega, ap) + V[:, 0:3]
+        dp = np.column_stack([px - att[:, 0], py - att[:, 1], -STRUT_LENGTH + X[:, 6 + i] - att[:, 2]])
+        dv = np.column_stack([-att_v[:, 0], -att_v[:, 1], V[:, 6 + i] - att_v[:, 2]])
+        length = np.sqrt(np.sum(dp * dp, axis=1))
+        stroke[:, i] = STRUT_LENGTH - length
+        rate[:, i] = -np.sum(dp * dv, axis=1) / length
+        cosz[:, i] = -dp[:, 2] / length
+    return stroke, rate, cosz
+
+
+def strut_forces(model, stroke, rate) -> np.ndarray:
+    """Compression force of each strut [N] (SPEC section 5, or Table 2 linear about static)."""
+    from psd_reference.aircraft import static_strut_loads
+
+    from .model import strut_damper_force, strut_spring_force
+    ac = model.ac
+    ws = static_strut_loads(ac)
+    out = np.empty_like(stroke)
+    for i in range(3):
+        if model.mode == "linear":
+            out[:, i] = ws[i] + ac.strut_stiffness[i] * stroke[:, i] + ac.strut_damping[i] * rate[:, i]
+        else:
+            law = model.laws[i]
+            out[:, i] = strut_spring_force(law, ws[i], stroke[:, i]) + strut_damper_force(law, rate[:, i])
+    return out
+
+
+def tyre_forces(model, deflection, rate) -> np.ndarray:
+    """Tyre force pushing each wheel up [N]: k y + c y', clipped at 0 and 0 when not deflected (nonlinear)."""
+    ac = model.ac
+    k = np.asarray(ac.tyre_stiffness)
+    c = np.asarray(ac.tyre_damping)
+    f = k * deflection + c * rate
+    if model.mode == "nonlinear":
+        f = np.where(deflection > 0.0, np.maximum(f, 0.0), 0.0)
+    return f
+
+
+def _collect(model, scenario, excitation, t, s, v, q, dq, sol, step, output_dt, mode, check) -> dict:
     ac = model.ac
     nt = t.size
-
-    def data(name, cols=None):
-        d = mbs.GetSensorStoredData(model.sensors[name])
-        if d.shape[0] != nt:
-            raise SimulationError(f"sensor {name} holds {d.shape[0]} samples, expected {nt}",
-                                  float(d[-1, 0]) if d.size else 0.0)
-        return d[:, 1:] if cols is None else d[:, cols]
-
+    if sol.shape[0] != nt or np.max(np.abs(sol[:, 0] - t)) > 1e-6 * output_dt:
+        raise SimulationError(f"the solution holds {sol.shape[0]} samples, expected {nt}",
+                              float(sol[-1, 0]) if sol.size else 0.0)
+    n2 = (sol.shape[1] - 1) // 2
+    idx = [model.mbs.GetNodeODE2Index(model.nodes["airframe"]) + j for j in range(6)]
+    idx += [model.mbs.GetNodeODE2Index(n) for n in model.nodes["wheels"]]
+    X = sol[:, 1:1 + n2][:, idx]
+    V = sol[:, 1 + n2:1 + 2 * n2][:, idx]
+    stroke, rate, cosz = gear_kinematics(ac, X, V)
+    fs = strut_forces(model, stroke, rate)
+    wt_rest = np.array(static_loads(ac))
+    deflection = wt_rest / np.asarray(ac.tyre_stiffness) + q - X[:, 6:9]
+    ft = tyre_forces(model, deflection, dq - V[:, 6:9])
     out = {}
-    fz = []
     for i, g in enumerate(GEAR_NAMES):
-        f_local = data(f"strut_f_{g}", 1)  # tension positive
-        dp = data(f"strut_d_{g}")  # wheel point minus attachment point
-        dv = data(f"strut_v_{g}")
-        length = np.sqrt(np.sum(dp * dp, axis=1))
-        force = -f_local  # compression force of the strut
-        out[f"strut_force_{g}"] = force
-        out[f"stroke_{g}"] = STRUT_LENGTH - length
-        out[f"stroke_vel_{g}"] = -np.sum(dp * dv, axis=1) / length
-        fz.append(force * (-dp[:, 2] / length))  # vertical push on the airframe
-        out[f"tyre_force_{g}"] = -data(f"tyre_f_{g}", 1)
-        # tyre deflection (compression) from the undeformed tyre: Wt/k + q - z
-        out[f"tyre_deflection_{g}"] = (static_loads(ac)[i] / ac.tyre_stiffness[i] + q[:, i]
-                                       - data(f"tyre_d_{g}", 1))
+        out[f"strut_force_{g}"] = fs[:, i]
+        out[f"stroke_{g}"] = stroke[:, i]
+        out[f"stroke_vel_{g}"] = rate[:, i]
+        out[f"tyre_force_{g}"] = ft[:, i]
+        out[f"tyre_deflection_{g}"] = deflection[:, i]
+    fz = fs * cosz  # vertical push of each strut on the airframe
     lift = scenario.lift(t) if scenario.cl else np.zeros(nt)
-    cga = (fz[0] + fz[1] + fz[2] + lift) / ac.Ms - G
-    theta_dd = (ac.d * fz[0] - ac.e * fz[1] - ac.e * fz[2]) / ac.Ip
+    cga = (fz[:, 0] + fz[:, 1] + fz[:, 2] + lift) / ac.Ms - G
+    theta_dd = (ac.d * fz[:, 0] - ac.e * fz[:, 1] - ac.e * fz[:, 2]) / ac.Ip
     out["CGA"] = cga
     out["PSA"] = cga + ac.xp * theta_dd
-    w_rest = np.array(static_loads(ac))
-    w_now = np.column_stack(static_loads(ac, lift)) if scenario.cl else np.tile(w_rest, (nt, 1))
+    w_now = np.column_stack(static_loads(ac, lift)) if scenario.cl else np.tile(wt_rest, (nt, 1))
     for i, name in enumerate(("NGDLC", "MGDLC_R", "MGDLC_L")):
-        out[name] = (out[f"tyre_force_{GEAR_NAMES[i]}"] - w_now[:, i]) / w_rest[i]
-    aq = data("air_q")
-    out["zs"] = aq[:, 2]
-    out["theta"] = theta_from_exudyn(aq[:, 4])
-    out["phi"] = phi_from_exudyn(aq[:, 3])
+        out[name] = (ft[:, i] - w_now[:, i]) / wt_rest[i]
+    out["zs"] = X[:, 2]
+    out["theta"] = theta_from_exudyn(X[:, 4])
+    out["phi"] = phi_from_exudyn(X[:, 3])
     series = {k: np.asarray(out[k], dtype=float) for k in SERIES}
     for k, arr in series.items():
         if not np.all(np.isfinite(arr)):
@@ -353,12 +458,24 @@ def _collect(model, scenario, excitation, t, s, v, q, dq, step, output_dt, mode)
     events = {g: count_onsets(series[f"tyre_deflection_{g}"] <= 0.0) for g in GEAR_NAMES}
     zero_force = {g: count_onsets((series[f"tyre_force_{g}"] <= 0.0) & (series[f"tyre_deflection_{g}"] > 0.0))
                   for g in GEAR_NAMES}
-    settings = {"mode": mode, "step_s": step, "output_dt_s": output_dt, "solver": "Exudyn RK44 (explicit, fixed step)",
-                "scenario": scenario.describe(), "excitation": excitation.provenance,
-                "contact_length_m": excitation.contact_length}
+    settings = {"mode": mode, "step_s": step, "output_dt_s": output_dt,
+                "solver": "Exudyn RK44 (explicit, fixed step)", "scenario": scenario.describe(),
+                "excitation": excitation.provenance, "contact_length_m": excitation.contact_length}
+    if check:
+        mbs = model.mbs
+        worst = {}
+        for i, g in enumerate(GEAR_NAMES):
+            fs_x = -mbs.GetSensorStoredData(model.sensors[f"strut_f_{g}"])[:, 1]
+            ft_x = -mbs.GetSensorStoredData(model.sensors[f"tyre_f_{g}"])[:, 1]
+            worst[f"strut_{g}"] = float(np.max(np.abs(fs_x - fs[:, i])) / np.max(np.abs(fs_x)))
+            worst[f"tyre_{g}"] = float(np.max(np.abs(ft_x - ft[:, i])) / np.max(np.abs(ft_x)))
+        acc = mbs.GetSensorStoredData(model.sensors["air_acc"])[:, 1:]
+        worst["CGA"] = float(np.max(np.abs(acc[:, 2] - cga)) / np.max(np.abs(cga)))
+        psa_exu = acc[:, 2] + ac.xp * theta_from_exudyn(acc[:, 4])
+        worst["PSA"] = float(np.max(np.abs(psa_exu - out["PSA"])) / np.max(np.abs(out["PSA"])))
+        settings["force_check_max_rel"] = worst
     return {"t": t, "s": s, "v": v, "q": q, "dq": dq, "series": series, "liftoff_events": events,
-            "zero_force_events": zero_force,
-            "stats_start": _lead_in_time(scenario), "settings": settings}
+            "zero_force_events": zero_force, "stats_start": _lead_in_time(scenario), "settings": settings}
 
 
 # --- statistics (SPEC section 11) ---

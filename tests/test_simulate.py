@@ -196,3 +196,42 @@ def test_default_step_follows_speed():
     assert simulate.default_step(100 / 3.6) == pytest.approx(5e-4)
     assert simulate.default_step(50 / 3.6) == pytest.approx(5e-4)
     assert simulate.default_step(260 / 3.6) == pytest.approx(1e-3 / 6)
+
+
+@pytest.mark.parametrize("case", ["typical", "bump", "linear"])
+def test_outputs_from_states_equal_exudyn_connector_forces_and_accelerations(ac, case):
+    """Forces formed in numpy from the written state equal Exudyn's connector forces; CGA its heave
+    acceleration. PSA uses SPEC's small-angle pitch, so it differs from the rigid body's rotation
+    accelerations by terms of order (angle) ~ 1e-3 of the response."""
+    sc = scenarios.taxi(100 / 3.6, 6.0)
+    if case == "bump":
+        exc = _bump_excitation(ac, 0.25)
+    else:
+        exc = excitation.synthesised(ac, get_preset("asphalt-china"), sc.distance, seed=2)
+    res = simulate.run(ac, sc, exc, mode="linear" if case == "linear" else "nonlinear", check_forces=True)
+    worst = res.settings["force_check_max_rel"]
+    for g in "nrl":
+        assert worst[f"strut_{g}"] < 1e-12
+        # the tyre sees the Hermite piece's end value, the output the spline's sample: rounding of q
+        assert worst[f"tyre_{g}"] < 1e-8
+    assert worst["CGA"] < 1e-12
+    assert worst["PSA"] < 1e-3
+
+
+def test_binary_solution_reader_equals_exudyn_loader(ac, tmp_path):
+    import exudyn as exu
+    from exudyn.utilities import LoadSolutionFile
+
+    from mbs.model import build_model
+    model = build_model(ac, "linear", road=(0.01, 0.0, 0.0))
+    ss = exu.SimulationSettings()
+    ss.timeIntegration.numberOfSteps = 200
+    ss.timeIntegration.endTime = 0.2
+    path = str(tmp_path / "sol.bin")
+    simulate._solution_file_settings(ss, path, 0.002)
+    model.mbs.SolveDynamic(ss, solverType=exu.DynamicSolverType.RK44)
+    ours = simulate.read_binary_solution(path)
+    ref = LoadSolutionFile(path, verbose=False)["data"]
+    assert ours.shape == (101, 19)
+    assert np.array_equal(ours, ref)
+    assert np.max(np.abs(ours[:, 7])) > 1e-3  # the nose wheel moved: not a file of zeros
