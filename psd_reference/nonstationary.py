@@ -21,9 +21,9 @@ is the reference it is tested against.
 The approximation is quasi-stationary: it holds while the speed changes little within the memory of the
 aircraft, measured here by ``epsilon(s) = |a| tau / v(s)`` with tau the longest decay time of the
 oscillatory modes (0.58 s for the B737-800: the pitch/heave mode pair at 0.59 Hz). Positions where epsilon
-exceeds ``eps_max`` (default 0.2) are left out of the default grid: for landing this stops the map about
-7 m before rest (v below about 5.4 m/s); a takeoff from rest starts at the first grid point (10 m,
-epsilon = 0.13).
+exceeds ``eps_max`` (default 0.2) are left out of the default grid: a landing map stops at 990 m
+(v = 7.2 m/s; epsilon passes 0.2 below 5.3 m/s, about 14 m before rest); a takeoff from rest starts at the
+first grid point (10 m, epsilon = 0.13).
 
 References
 ----------
