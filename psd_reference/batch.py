@@ -16,6 +16,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 
 from .aircraft import G
+from .linear_model import symmetric3_inverse
 
 BATCH_RESPONSES = ("CGA", "PSA", "NGDLC", "MGDLC")
 #: parameters that may vary per sample (arrays of shape (N,)); the rest are scalars
@@ -73,16 +74,8 @@ def _chunk_variances(par: dict, geo: tuple, w: np.ndarray, P: np.ndarray, wts: n
     A11 = d * d * Z[0] + e * e * zrl - w2 * par["Ip"]
     A12 = -e * A02
     A22 = b * b * Z[1] + a * a * Z[2] - w2 * par["Ir"]
-    c00 = A11 * A22 - A12 * A12
-    c01 = A02 * A12 - A01 * A22
-    c02 = A01 * A12 - A02 * A11
-    c11 = A00 * A22 - A02 * A02
-    c12 = A01 * A02 - A00 * A12
-    c22 = A00 * A11 - A01 * A01
-    inv_det = 1.0 / (A00 * c00 + A01 * c01 + A02 * c02)
-    for c in (c00, c01, c02, c11, c12, c22):  # the inverse of A, in place
-        c *= inv_det
-    psd = [np.zeros(inv_det.shape) for _ in range(4)]
+    c00, c01, c02, c11, c12, c22 = symmetric3_inverse(A00, A01, A02, A11, A12, A22)  # A^-1
+    psd = [np.zeros(c00.shape, dtype=float) for _ in range(4)]
     for k in range(3):
         g = [None if j < k else E[j] * P[:, j, k] for j in range(3)]
         gn = g[0] if k == 0 else 0.0
@@ -103,7 +96,7 @@ def _chunk_variances(par: dict, geo: tuple, w: np.ndarray, P: np.ndarray, wts: n
     W_n = G * (par["Ms"] * e / (d + e) + par["mn"])
     W_r = G * (par["Ms"] * d / (d + e) * a / (a + b) + par["mr"])
     w4 = w2 * w2
-    out = np.empty((inv_det.shape[0], 4))
+    out = np.empty((c00.shape[0], 4))
     # row sums (not BLAS matrix products) so a sample's result does not depend on the chunking
     out[:, 0] = (psd[0] * (w4 * wts)).sum(axis=1)
     out[:, 1] = (psd[1] * (w4 * wts)).sum(axis=1)

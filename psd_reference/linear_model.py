@@ -111,6 +111,23 @@ class GearParams:
                    W=static_loads(ac))
 
 
+def symmetric3_inverse(a00, a01, a02, a11, a12, a22):
+    """Entries (00, 01, 02, 11, 12, 22) of the inverse of a symmetric 3x3 matrix given entrywise.
+
+    Adjugate over determinant, elementwise over arrays of any shape (complex symmetric, not Hermitian).
+    """
+    c00 = a11 * a22 - a12 * a12
+    c01 = a02 * a12 - a01 * a22
+    c02 = a01 * a12 - a02 * a11
+    c11 = a00 * a22 - a02 * a02
+    c12 = a01 * a02 - a00 * a12
+    c22 = a00 * a11 - a01 * a01
+    inv_det = 1.0 / (a00 * c00 + a01 * c01 + a02 * c02)
+    for c in (c00, c01, c02, c11, c12, c22):
+        c *= inv_det
+    return c00, c01, c02, c11, c12, c22
+
+
 def frf_condensed(p: GearParams, freq):
     """H(f) by condensing each wheel onto its strut, then a closed-form 3x3 body solve.
 
@@ -141,18 +158,10 @@ def frf_condensed(p: GearParams, freq):
             for c in range(3):
                 if h[i, r] != 0.0 and h[i, c] != 0.0:
                     A[..., r, c] += Z[i] * (h[i, r] * h[i, c])
-    # closed-form inverse of the symmetric 3x3 (adjugate / determinant)
-    a00, a01, a02 = A[..., 0, 0], A[..., 0, 1], A[..., 0, 2]
-    a11, a12, a22 = A[..., 1, 1], A[..., 1, 2], A[..., 2, 2]
-    c00 = a11 * a22 - a12 * a12
-    c01 = a02 * a12 - a01 * a22
-    c02 = a01 * a12 - a02 * a11
-    c11 = a00 * a22 - a02 * a02
-    c12 = a01 * a02 - a00 * a12
-    c22 = a00 * a11 - a01 * a01
-    det = a00 * c00 + a01 * c01 + a02 * c02
+    c00, c01, c02, c11, c12, c22 = symmetric3_inverse(A[..., 0, 0], A[..., 0, 1], A[..., 0, 2],
+                                                      A[..., 1, 1], A[..., 1, 2], A[..., 2, 2])
     inv = np.stack([np.stack([c00, c01, c02], -1), np.stack([c01, c11, c12], -1),
-                    np.stack([c02, c12, c22], -1)], -2) / det[..., None, None]
+                    np.stack([c02, c12, c22], -1)], -2)
     H = np.zeros(shape + (6, 3), dtype=complex)
     # body response to q_i: inv @ (h_i E_i)
     for i in range(3):
