@@ -64,7 +64,7 @@ def main():
 
     def batch():
         P = pseudo_excitations(input_csd(ac, road, freq, SPEED), "cholesky")
-        return batch_variances(samples, geo, freq, P)
+        return batch_variances(samples, geo, freq, P, workers=2)
 
     t_batch, var_batch = best_of(batch, 3)
     n_slice = 5
@@ -75,7 +75,7 @@ def main():
         assert np.allclose(var_batch[i], ref, rtol=1e-9)
     t_slice = (time.perf_counter() - t0) / n_slice * n
     print(f"1000 sets     : {t_batch:7.3f} s    baseline loop {t_slice:8.1f} s (5 sets, scaled)   "
-          f"ratio {t_slice / t_batch:6.1f}x   (target <= 1 s)")
+          f"ratio {t_slice / t_batch:6.1f}x   (target <= 1 s, 2 processes)")
 
 
 if __name__ == "__main__":

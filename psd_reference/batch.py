@@ -11,8 +11,6 @@ SPEC.md sections 2, 3, 8 and 10.
 """
 from __future__ import annotations
 
-from concurrent.futures import ThreadPoolExecutor
-
 import numpy as np
 
 from .aircraft import G
@@ -118,7 +116,8 @@ def batch_variances(samples: dict, geometry, freq, P, chunk: int = 2, workers: i
         Lower-triangular pseudo-excitations of the wheel-input matrix
         (:func:`psd_reference.pem.pseudo_excitations` with method "cholesky").
     chunk : samples per chunk (small chunks stay in cache: fastest measured)
-    workers : threads over chunks (numpy drops the GIL only for large arrays: 1 measured fastest)
+    workers : processes (fork) over contiguous blocks of samples; the result is bit-identical for any
+        number (threads were measured slower: numpy holds the GIL on arrays this small)
 
     Returns
     -------
@@ -127,22 +126,43 @@ def batch_variances(samples: dict, geometry, freq, P, chunk: int = 2, workers: i
     freq = np.asarray(freq, dtype=float)
     if np.any(np.triu(np.abs(P), 1) > 0):
         raise ValueError("batch_variances needs lower-triangular pseudo-excitations (method 'cholesky')")
-    w = 2.0 * np.pi * freq
-    wts = trapezoid_weights(freq)
     n = len(next(iter(samples.values())))
-    geo = tuple(float(x) for x in geometry)
-    starts = range(0, n, chunk)
+    args = (tuple(float(x) for x in geometry), 2.0 * np.pi * freq, P, trapezoid_weights(freq), int(chunk))
+    if workers <= 1 or n < 4 * chunk * workers:
+        return _block_variances(samples, 0, n, args)
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
 
-    def job(s):
-        par = {k: np.asarray(v[s:s + chunk], dtype=float)[:, None] for k, v in samples.items()}
-        return _chunk_variances(par, geo, w, P, wts)
-
-    if workers == 1 or n <= chunk:
-        parts = [job(s) for s in starts]
-    else:
-        with ThreadPoolExecutor(workers) as pool:
-            parts = list(pool.map(job, starts))
+    if "fork" not in mp.get_all_start_methods():  # pragma: no cover - spawn-only platforms
+        return _block_variances(samples, 0, n, args)
+    edges = np.linspace(0, n, workers + 1).astype(int)
+    global _FORK_STATE
+    _FORK_STATE = (samples, args)  # inherited by the forked workers, nothing pickled
+    try:
+        with ProcessPoolExecutor(workers, mp_context=mp.get_context("fork")) as pool:
+            parts = list(pool.map(_forked_block, edges[:-1], edges[1:]))
+    finally:
+        _FORK_STATE = None
     return np.concatenate(parts, axis=0)
+
+
+_FORK_STATE = None
+
+
+def _forked_block(start: int, stop: int) -> np.ndarray:
+    samples, args = _FORK_STATE
+    return _block_variances(samples, start, stop, args)
+
+
+def _block_variances(samples: dict, start: int, stop: int, args) -> np.ndarray:
+    """Variances of samples start..stop-1, chunk by chunk (a sample's result does not depend on blocks)."""
+    geo, w, P, wts, chunk = args
+    parts = []
+    for s in range(start, stop, chunk):
+        e = min(s + chunk, stop)
+        par = {k: np.asarray(v[s:e], dtype=float)[:, None] for k, v in samples.items()}
+        parts.append(_chunk_variances(par, geo, w, P, wts))
+    return np.concatenate(parts, axis=0) if parts else np.empty((0, 4))
 
 
 def condition_variances(ac, roughness, speed: float, coherence: str = "isotropic", band=(0.1, 30.0),

@@ -37,12 +37,14 @@ def test_batch_equals_pem_response_per_sample(coherence):
 def test_workers_and_chunks_do_not_change_results():
     ac = load_aircraft()
     freq = frequency_grid((0.1, 30), 0.05)
-    samples = sample_table(ac, 7, Ms=np.linspace(70e3, 85e3, 7))
+    samples = sample_table(ac, 23, Ms=np.linspace(70e3, 85e3, 23))
     P = pseudo_excitations(input_csd(ac, get_preset("asphalt-china"), freq, SPEED_REF), "cholesky")
     geo = (ac.a, ac.b, ac.d, ac.e, ac.xp)
     a = batch_variances(samples, geo, freq, P, chunk=1, workers=1)
-    b = batch_variances(samples, geo, freq, P, chunk=3, workers=2)
+    b = batch_variances(samples, geo, freq, P, chunk=3, workers=1)
+    c = batch_variances(samples, geo, freq, P, chunk=2, workers=2)  # 23 >= 4*2*2: the process pool
     np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(a, c)
 
 
 def test_condition_variances_and_errors():
