@@ -99,6 +99,8 @@ class RunResult:
         ``build_s``, ``solve_s``, ``post_s`` wall times [s].
     settings : dict
         mode, step, output_dt, solver, scenario description, excitation provenance.
+    X, V : ndarray (nt, 6)
+        The state in SPEC's DOFs [zs, theta, phi, zn, zr, zl] [m, rad] and its rates.
     """
 
     t: np.ndarray
@@ -112,6 +114,8 @@ class RunResult:
     stats_start: float
     timing: dict
     settings: dict = field(default_factory=dict)
+    X: np.ndarray | None = field(default=None, repr=False)
+    V: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def liftoff_total(self) -> int:
@@ -161,7 +165,7 @@ def count_onsets(flag) -> int:
 
 def run(ac, scenario, excitation, mode: str = "nonlinear", laws=None, step: float | None = None,
         output_dt: float = OUTPUT_DT, progress=None, progress_every: int = 2000,
-        check_forces: bool = False) -> RunResult:
+        check_forces: bool = False, solver: str = "RK44") -> RunResult:
     """Simulate a scenario on an excitation.
 
     Parameters
@@ -178,6 +182,9 @@ def run(ac, scenario, excitation, mode: str = "nonlinear", laws=None, step: floa
         Output interval [s].
     progress : callable(done_steps, total_steps), optional
         Called every ``progress_every`` steps from the PreStep function.
+    solver : str
+        Exudyn explicit fixed-step solver (``RK44``; ``RK33``, ``ExplicitMidpoint`` for experiments): the road
+        pieces are exact at every stage of any of them.
     check_forces : bool
         Also record Exudyn's connector forces and its end-of-step airframe accelerations, and store the
         largest relative differences from the forces and accelerations formed from the states in
@@ -254,7 +261,9 @@ def run(ac, scenario, excitation, mode: str = "nonlinear", laws=None, step: floa
     ti.explicit.computeEndOfStepAccelerations = bool(check_forces)  # a 5th evaluation per step
     tmpdir = tempfile.mkdtemp(prefix="taxisim-run-")
     solfile = os.path.join(tmpdir, "solution.bin")
-    _solution_file_settings(ss, solfile, output_dt)
+    # Exudyn schedules writes against its accumulated time with a 1e-10 s tolerance, which drifts by a step
+    # over long runs with small steps: write every step instead and pick the output rows by index
+    _solution_file_settings(ss, solfile, 0.5 * step)
     ss.show.computationTime = False
     ss.show.statistics = False
     t0 = time.perf_counter()
@@ -262,7 +271,7 @@ def run(ac, scenario, excitation, mode: str = "nonlinear", laws=None, step: floa
     warn_state = exu.config.suppressWarnings
     try:
         exu.config.suppressWarnings = True  # e.g. "memory allocations in every step" (our PreStep)
-        ok = mbs.SolveDynamic(ss, solverType=exu.DynamicSolverType.RK44)
+        ok = mbs.SolveDynamic(ss, solverType=getattr(exu.DynamicSolverType, solver))
         if ok is False:
             failure = "the solver stopped"
     except Exception as exc:  # Exudyn raises its own error types from C++
@@ -277,11 +286,11 @@ def run(ac, scenario, excitation, mode: str = "nonlinear", laws=None, step: floa
             raise SimulationError(f"{failure} at t = {state['t']:.4f} s of {duration:g} s; "
                                   f"{_hint(step, mode)}", state["t"])
         t1 = time.perf_counter()
-        sol = read_binary_solution(solfile)
+        sol = _output_rows(read_binary_solution(solfile), step, ratio, n_out)
     finally:
         shutil.rmtree(tmpdir, ignore_errors=True)
     result = _collect(model, scenario, excitation, t_grid[::ratio], s_grid[::ratio], v_grid[::ratio],
-                      q_grid[::ratio], dq_grid[::ratio], sol, step, output_dt, mode, check_forces)
+                      q_grid[::ratio], dq_grid[::ratio], sol, step, output_dt, mode, check_forces, solver)
     t_post = time.perf_counter() - t1
     timing = {"build_s": t_build, "solve_s": t_solve, "post_s": t_post}
     return RunResult(**{**result, "timing": timing})
@@ -307,7 +316,7 @@ def _add_check_sensors(model, exu) -> None:
         outputVariableType=ovt.Coordinates_tt))
 
 
-def _solution_file_settings(ss, path: str, output_dt: float) -> None:
+def _solution_file_settings(ss, path: str, write_period: float) -> None:
     """Exudyn writes coordinates and velocities every output interval to a binary file, in C++.
 
     One write per output of the whole state is much cheaper than a sensor per quantity.
@@ -316,13 +325,27 @@ def _solution_file_settings(ss, path: str, output_dt: float) -> None:
     f.write = True
     f.binary = True
     f.name = path
-    f.writePeriod = output_dt
+    f.writePeriod = write_period
     f.export.velocities = True
     f.export.accelerations = False
     f.export.algebraicCoordinates = False
     f.export.dataCoordinates = False
     f.export.ODE1Velocities = False
-    ss.solution.sensors.writePeriod = output_dt
+    ss.solution.sensors.writePeriod = write_period
+
+
+def _output_rows(sol, step, ratio, n_out) -> np.ndarray:
+    """The rows at the output instants (every ``ratio``-th step) of a solution written every step."""
+    k = np.rint(sol[:, 0] / step).astype(np.int64)
+    keep = (k % ratio == 0) & (np.abs(sol[:, 0] - k * step) < 0.25 * step)
+    rows = sol[keep]
+    kk = k[keep] // ratio
+    _, first = np.unique(kk, return_index=True)  # Exudyn may repeat the final step
+    rows = rows[first]
+    if rows.shape[0] != n_out + 1:
+        last = float(sol[-1, 0]) if sol.size else 0.0
+        raise SimulationError(f"the solver stopped writing at t = {last:.4f} s", last)
+    return rows
 
 
 def read_binary_solution(path) -> np.ndarray:
@@ -412,12 +435,14 @@ def tyre_forces(model, deflection, rate) -> np.ndarray:
     return f
 
 
-def _collect(model, scenario, excitation, t, s, v, q, dq, sol, step, output_dt, mode, check) -> dict:
+def _collect(model, scenario, excitation, t, s, v, q, dq, sol, step, output_dt, mode, check, solver) -> dict:
     ac = model.ac
     nt = t.size
-    if sol.shape[0] != nt or np.max(np.abs(sol[:, 0] - t)) > 1e-6 * output_dt:
-        raise SimulationError(f"the solution holds {sol.shape[0]} samples, expected {nt}",
-                              float(sol[-1, 0]) if sol.size else 0.0)
+    # Exudyn accumulates time step by step: allow its rounding, not a shifted row
+    if sol.shape[0] != nt or np.max(np.abs(sol[:, 0] - t)) > 1e-3 * output_dt:
+        raise SimulationError(f"the solution holds {sol.shape[0]} samples at "
+                              f"{sol[0, 0] if sol.size else 0:g}..{sol[-1, 0] if sol.size else 0:g} s, expected "
+                              f"{nt} at 0..{t[-1]:g} s", float(sol[-1, 0]) if sol.size else 0.0)
     n2 = (sol.shape[1] - 1) // 2
     idx = [model.mbs.GetNodeODE2Index(model.nodes["airframe"]) + j for j in range(6)]
     idx += [model.mbs.GetNodeODE2Index(n) for n in model.nodes["wheels"]]
@@ -459,23 +484,32 @@ def _collect(model, scenario, excitation, t, s, v, q, dq, sol, step, output_dt, 
     zero_force = {g: count_onsets((series[f"tyre_force_{g}"] <= 0.0) & (series[f"tyre_deflection_{g}"] > 0.0))
                   for g in GEAR_NAMES}
     settings = {"mode": mode, "step_s": step, "output_dt_s": output_dt,
-                "solver": "Exudyn RK44 (explicit, fixed step)", "scenario": scenario.describe(),
+                "solver": f"Exudyn {solver} (explicit, fixed step)", "scenario": scenario.describe(),
                 "excitation": excitation.provenance, "contact_length_m": excitation.contact_length}
     if check:
         mbs = model.mbs
+        ratio = int(round(output_dt / step))
+
+        def sensor(name):
+            return _output_rows(mbs.GetSensorStoredData(model.sensors[name]), step, ratio, nt - 1)[:, 1:]
+
         worst = {}
         for i, g in enumerate(GEAR_NAMES):
-            fs_x = -mbs.GetSensorStoredData(model.sensors[f"strut_f_{g}"])[:, 1]
-            ft_x = -mbs.GetSensorStoredData(model.sensors[f"tyre_f_{g}"])[:, 1]
+            fs_x = -sensor(f"strut_f_{g}")[:, 0]
+            ft_x = -sensor(f"tyre_f_{g}")[:, 0]
             worst[f"strut_{g}"] = float(np.max(np.abs(fs_x - fs[:, i])) / np.max(np.abs(fs_x)))
             worst[f"tyre_{g}"] = float(np.max(np.abs(ft_x - ft[:, i])) / np.max(np.abs(ft_x)))
-        acc = mbs.GetSensorStoredData(model.sensors["air_acc"])[:, 1:]
+        acc = sensor("air_acc")
         worst["CGA"] = float(np.max(np.abs(acc[:, 2] - cga)) / np.max(np.abs(cga)))
         psa_exu = acc[:, 2] + ac.xp * theta_from_exudyn(acc[:, 4])
         worst["PSA"] = float(np.max(np.abs(psa_exu - out["PSA"])) / np.max(np.abs(out["PSA"])))
         settings["force_check_max_rel"] = worst
+    to_spec = np.array([1.0, -1.0, -1.0, 1.0, 1.0, 1.0])
+    Xs = X[:, [2, 4, 3, 6, 7, 8]] * to_spec
+    Vs = V[:, [2, 4, 3, 6, 7, 8]] * to_spec
     return {"t": t, "s": s, "v": v, "q": q, "dq": dq, "series": series, "liftoff_events": events,
-            "zero_force_events": zero_force, "stats_start": _lead_in_time(scenario), "settings": settings}
+            "zero_force_events": zero_force, "stats_start": _lead_in_time(scenario), "settings": settings,
+            "X": Xs, "V": Vs}
 
 
 # --- statistics (SPEC section 11) ---

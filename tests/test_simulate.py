@@ -235,3 +235,27 @@ def test_binary_solution_reader_equals_exudyn_loader(ac, tmp_path):
     assert ours.shape == (101, 19)
     assert np.array_equal(ours, ref)
     assert np.max(np.abs(ours[:, 7])) > 1e-3  # the nose wheel moved: not a file of zeros
+
+
+def _accuracy(ac, duration, seed=1):
+    sc = scenarios.taxi(100 / 3.6, duration)
+    exc = excitation.synthesised(ac, get_preset("asphalt-china"), sc.distance, seed=seed)
+    coarse = simulate.run(ac, sc, exc)  # the default step
+    step = coarse.settings["step_s"]
+    fine = simulate.run(ac, sc, exc, step=step / 8)
+    a, b = coarse.series["CGA"], fine.series["CGA"]
+    return np.max(np.abs(a - b)) / np.max(np.abs(b)), step
+
+
+def test_default_step_accuracy_against_an_eighth_of_the_step(ac):
+    """Issue 4: max |delta CGA| <= 1 % of peak |CGA| at the default step (15 s of the default taxi)."""
+    err, step = _accuracy(ac, 15.0)
+    assert step == pytest.approx(5e-4)
+    assert err <= 0.01
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [1, 2])
+def test_default_step_accuracy_60_s(ac, seed):
+    err, _ = _accuracy(ac, 60.0, seed)
+    assert err <= 0.01
