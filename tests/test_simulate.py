@@ -259,3 +259,43 @@ def test_default_step_accuracy_against_an_eighth_of_the_step(ac):
 def test_default_step_accuracy_60_s(ac, seed):
     err, _ = _accuracy(ac, 60.0, seed)
     assert err <= 0.01
+
+
+# --- scenarios (SPEC section 9) ---
+
+def test_takeoff_and_landing_kinematics_follow_spec_9():
+    to = scenarios.takeoff()
+    s, v, a = to.kinematics(np.array([to.duration]))
+    assert s[0] == pytest.approx(2500.0, rel=1e-12) and v[0] * 3.6 == pytest.approx(260.0, abs=0.5)  # SPEC rounds 259.6
+    assert to.mass_case == "takeoff" and to.cl == 0.4
+    ld = scenarios.landing()
+    s, v, _ = ld.kinematics(np.array([0.0, ld.duration]))
+    assert v[0] * 3.6 == pytest.approx(220.0) and v[1] == pytest.approx(1.0)
+    # v(s) = sqrt(v0^2 + 2 a s)
+    t = np.linspace(0, ld.duration, 7)
+    s, v, _ = ld.kinematics(t)
+    assert np.allclose(v, np.sqrt((220 / 3.6) ** 2 - 2 * 1.86 * s))
+    assert ld.lift(np.array([0.0]))[0] == pytest.approx(0.5 * 1.225 * 124.6 * 0.1 * (220 / 3.6) ** 2)
+
+
+def test_speed_history_is_integrated_exactly(tmp_path):
+    path = tmp_path / "v.csv"
+    path.write_text("t_s,v_mps\n0,10\n4,30\n10,30\n")
+    sc = scenarios.from_speed_history(path)
+    s, v, a = sc.kinematics(np.array([2.0, 4.0, 10.0]))
+    assert v.tolist() == [20.0, 30.0, 30.0]
+    assert s.tolist() == pytest.approx([30.0, 80.0, 260.0])
+    assert a[0] == pytest.approx(5.0)
+
+
+@pytest.mark.parametrize("text, message", [
+    ("0 10\n", "at least 2 rows"),
+    ("0 10\n0 12\n", "strictly increasing"),
+    ("0 10\n1 -1\n", "speeds must be >= 0"),
+    ("0 10 3\n1 2 3\n", "expected two columns"),
+])
+def test_bad_speed_history_names_the_problem(tmp_path, text, message):
+    path = tmp_path / "v.txt"
+    path.write_text(text)
+    with pytest.raises(ValueError, match=message):
+        scenarios.from_speed_history(path)
