@@ -220,7 +220,7 @@ def run(ac, scenario, excitation, mode: str = "nonlinear", laws=None, step: floa
     t_grid = step * np.arange(nsteps + 1)
     s_grid, v_grid, _ = scenario.kinematics(t_grid)
     q_grid, dq_grid = excitation.time_inputs(s_grid, v_grid)
-    rows = hermite_pieces(t_grid, q_grid, dq_grid).tolist()
+    pieces = hermite_pieces(t_grid, q_grid, dq_grid)  # (nsteps, 13), handed over as Python lists in chunks
     lift_grid = scenario.lift(t_grid + 0.5 * step) if scenario.cl else None
     lift0 = float(scenario.lift(np.array([0.0]))[0]) if scenario.cl else 0.0
 
@@ -230,7 +230,9 @@ def run(ac, scenario, excitation, mode: str = "nonlinear", laws=None, step: floa
         _add_check_sensors(model, exu)
     mbs.Assemble()
     set_row = _row_setter(model.road.setters)
-    set_row(rows[0])
+    set_row(pieces[0].tolist())
+    chunk = 4096
+    cache = [0, pieces[:chunk].tolist()]  # first step index of the cached chunk, its rows
     t_build = time.perf_counter() - t_wall
 
     inv_h = 1.0 / step
@@ -245,7 +247,12 @@ def run(ac, scenario, excitation, mode: str = "nonlinear", laws=None, step: floa
         state["t"] = t - step
         if k >= nsteps:
             return True
-        set_row(rows[k])
+        j = k - cache[0]
+        if j >= chunk or j < 0:
+            cache[0] = k - k % chunk
+            cache[1] = pieces[cache[0]:cache[0] + chunk].tolist()
+            j = k - cache[0]
+        set_row(cache[1][j])
         if lift_list is not None:
             SLP(lift_load, "loadVector", [0.0, 0.0, lift_list[k]])
         if progress is not None and k % every == 0:
@@ -259,6 +266,7 @@ def run(ac, scenario, excitation, mode: str = "nonlinear", laws=None, step: floa
     ti.endTime = duration
     ti.verboseMode = 0
     ti.explicit.computeEndOfStepAccelerations = bool(check_forces)  # a 5th evaluation per step
+    ti.explicit.computeMassMatrixInversePerBody = True  # block inverses instead of one 9x9 LU (~5 %)
     tmpdir = tempfile.mkdtemp(prefix="taxisim-run-")
     solfile = os.path.join(tmpdir, "solution.bin")
     # Exudyn schedules writes against its accumulated time with a 1e-10 s tolerance, which drifts by a step
