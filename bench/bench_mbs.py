@@ -26,7 +26,7 @@ sys.path.insert(0, os.path.join(os.path.dirname(__file__), ".."))
 from profiles.psd_models import get_preset  # noqa: E402
 from psd_reference.aircraft import G, load_aircraft, static_loads, static_strut_loads  # noqa: E402
 from mbs import excitation, scenarios, simulate  # noqa: E402
-from mbs.model import build_model, gear_laws, strut_damper_force, strut_spring_force  # noqa: E402
+from mbs.model import build_model, gear_laws  # noqa: E402
 
 SPEED = 100.0 / 3.6
 DURATION = 60.0
@@ -57,29 +57,43 @@ def nonlinear_rhs_factory(ac, laws, rows, step):
     inv_h = 1.0 / step
     nrows = coef.shape[0]
 
+    rows_list = coef.tolist()
+    lawp = [(ws[i], laws[i].k1, laws[i].k2, laws[i].k3, laws[i].Cc, laws[i].Ce, wt[i] / kt[i], kt[i], ct[i], m[i])
+            for i in range(3)]
+    d, e, a, b = ac.d, ac.e, ac.a, ac.b
+    Ms, Ip, Ir = ac.Ms, ac.Ip, ac.Ir
+
     def rhs(t, y):
-        X, V = y[:6], y[6:]
-        k = min(int(t * inv_h), nrows - 1)
-        r = coef[k]
+        """Plain-float arithmetic: ~13 us per call, about 3x faster than the same on numpy 3-vectors (a fair
+        baseline; with numpy arrays the ratio below would read ~3x higher)."""
+        zs, th, ph, zn, zr, zl, vzs, vth, vph, vzn, vzr, vzl = y.tolist()
+        r = rows_list[min(int(t * inv_h), nrows - 1)]
         tau = t - r[0]
-        c = r[1:].reshape(3, 4)
-        q = c[:, 0] + tau * (c[:, 1] + tau * (c[:, 2] + tau * c[:, 3]))
-        dq = c[:, 1] + tau * (2.0 * c[:, 2] + 3.0 * tau * c[:, 3])
-        u = g @ X[:3]
-        du = g @ V[:3]
-        x = X[3:] - u
-        dx = V[3:] - du
-        fs = np.array([strut_spring_force(laws[i], ws[i], x[i]) + strut_damper_force(laws[i], dx[i])
-                       for i in range(3)])
-        defl = wt / kt + q - X[3:]
-        ft = kt * defl + ct * (dq - V[3:])
-        ft = np.where(defl > 0.0, np.maximum(ft, 0.0), 0.0)
-        acc = np.empty(6)
-        acc[0] = fs.sum() / ac.Ms - G
-        acc[1] = (ac.d * fs[0] - ac.e * fs[1] - ac.e * fs[2]) / ac.Ip
-        acc[2] = (ac.b * fs[1] - ac.a * fs[2]) / ac.Ir
-        acc[3:] = (ft - fs) / m - G
-        return np.concatenate([V, acc])
+        u = (zs + d * th, zs - e * th + b * ph, zs - e * th - a * ph)
+        du = (vzs + d * vth, vzs - e * vth + b * vph, vzs - e * vth - a * vph)
+        z = (zn, zr, zl)
+        dz = (vzn, vzr, vzl)
+        fs = [0.0, 0.0, 0.0]
+        acc_w = [0.0, 0.0, 0.0]
+        for i in range(3):
+            w, k1, k2, k3, cc, ce, y0, k, c, mi = lawp[i]
+            c0, c1, c2, c3 = r[1 + 4 * i:5 + 4 * i]
+            q = c0 + tau * (c1 + tau * (c2 + tau * c3))
+            dq = c1 + tau * (2.0 * c2 + 3.0 * tau * c3)
+            x = z[i] - u[i]
+            dx = dz[i] - du[i]
+            spring = w + x * (k1 + x * (k2 + x * k3))
+            f = (spring if spring > 0.0 else 0.0) + (cc if dx >= 0.0 else ce) * dx * abs(dx)
+            fs[i] = f
+            defl = y0 + q - z[i]
+            ft = k * defl + c * (dq - dz[i]) if defl > 0.0 else 0.0
+            ft = ft if ft > 0.0 else 0.0
+            acc_w[i] = (ft - f) / mi - G
+        return np.array([vzs, vth, vph, vzn, vzr, vzl,
+                         (fs[0] + fs[1] + fs[2]) / Ms - G,
+                         (d * fs[0] - e * fs[1] - e * fs[2]) / Ip,
+                         (b * fs[1] - a * fs[2]) / Ir,
+                         acc_w[0], acc_w[1], acc_w[2]])
 
     return rhs
 
@@ -127,10 +141,12 @@ def main():
     dt = 1e-3
     t_end = 10.0 + args.ivp_seconds
     t_eval = np.arange(i0, int(round(t_end / dt)) + 1) * dt
-    t0 = time.perf_counter()
-    sol = solve_ivp(rhs, (10.0, t_end), y0, method="RK45", rtol=1e-6, atol=1e-9,
-                    t_eval=t_eval)
-    ivp = time.perf_counter() - t0
+    ivps = []
+    for _ in range(2):
+        t0 = time.perf_counter()
+        sol = solve_ivp(rhs, (10.0, t_end), y0, method="RK45", rtol=1e-6, atol=1e-9, t_eval=t_eval)
+        ivps.append(time.perf_counter() - t0)
+    ivp = min(ivps)
     ivp60 = ivp * DURATION / args.ivp_seconds
     acc_ivp = np.array([rhs(t, y)[6] for t, y in zip(sol.t, sol.y.T)])
     cga_exu = ser["CGA"][i0:i0 + t_eval.size]
