@@ -9,7 +9,7 @@ import numpy as np
 
 from profiles.coherence import COHERENCE_KINDS
 from profiles.psd_models import DEFAULT_PRESET, get_preset, preset_names
-from profiles.synthesis import DEFAULT_BAND, DEFAULT_DX
+from profiles.synthesis import DEFAULT_BAND
 from psd_reference.aircraft import ParameterError, load_aircraft, static_loads, static_strut_loads
 from psd_reference.linear_model import MAIN_RESPONSES, RESPONSE_UNITS
 

@@ -261,7 +261,8 @@ class AircraftModel:
     SC, mbs : Exudyn system container and main system
     ac : Aircraft; mode : "nonlinear" | "linear"; laws : gear laws (n, r, l) or None in linear mode
     static : StaticState the model starts from
-    nodes, objects, sensors : dicts of Exudyn indices
+    nodes, objects, loads, sensors : dicts of Exudyn indices
+    road : the symbolic road variables the tyres read (:class:`_RoadVariables`)
     """
 
     SC: object
@@ -276,10 +277,6 @@ class AircraftModel:
     road: object
     sensors: dict = field(default_factory=dict)
     _keep: list = field(default_factory=list, repr=False)
-
-    @property
-    def preloads(self):
-        return np.array(static_strut_loads(self.ac)), np.array(static_loads(self.ac))
 
     def set_lift(self, lift: float) -> None:
         """Set the lift force at the CG [N]."""
