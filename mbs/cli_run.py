@@ -137,6 +137,10 @@ def run_cli(args) -> int:
         _positive(args.step, "--step")
     _positive(args.segment, "--segment")
     scenario = _scenario(args)
+    lead_in = simulate._lead_in_time(scenario)
+    if scenario.duration < lead_in + 1.0:
+        raise UsageError(f"--duration {scenario.duration:g} s leaves no statistics: the first {lead_in:g} s "
+                         f"are the lead-in (10 s or 50 m); run at least {lead_in + 1.0:g} s")
     try:
         ac = load_aircraft(args.aircraft, scenario.mass_case)
     except ParameterError as exc:

@@ -87,10 +87,12 @@ def test_profile_shorter_than_the_run_is_exit_2_with_both_lengths(tmp_path, caps
     (["--step", "3e-4"], "must divide the output interval"),
     (["--pavement", "gravel"], "unknown pavement preset 'gravel'"),
     (["--tyre-envelope", "0"], "--tyre-envelope must be a positive number"),
+    (["--duration", "8"], "leaves no statistics"),
 ])
 def test_invalid_options_are_exit_2(tmp_path, capsys, argv, message):
     out = tmp_path / "bad"
-    assert main(["run", "--duration", "12", "--out", str(out), *argv]) == 2
+    duration = [] if "--duration" in argv else ["--duration", "12"]
+    assert main(["run", "--out", str(out), *duration, *argv]) == 2
     assert message in capsys.readouterr().err
     assert not out.exists()
 
