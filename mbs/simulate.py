@@ -29,6 +29,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import signal, stats
 
+from profiles.estimation import welch_dof
 from psd_reference.aircraft import G, static_loads
 from psd_reference.linear_model import MAIN_RESPONSES, response_key
 
@@ -522,16 +523,6 @@ def _collect(model, scenario, excitation, t, s, v, q, dq, sol, step, output_dt, 
 
 # --- statistics (SPEC section 11) ---
 
-def welch_dof(nseg: int, overlap_corr: float = 0.1667) -> float:
-    """Equivalent degrees of freedom of a Welch estimate from ``nseg`` 50 %-overlapped Hann segments.
-
-    ``nu = 2 K / (1 + 2 (1 - 1/K) rho^2)`` with rho = 0.1667 the correlation of adjacent Hann segments at
-    50 % overlap (Welch 1967; Percival and Walden 1993, section 6.17).
-    """
-    k = max(int(nseg), 1)
-    return 2.0 * k / (1.0 + 2.0 * (1.0 - 1.0 / k) * overlap_corr**2)
-
-
 @dataclass(frozen=True)
 class Statistics:
     """Statistics of a run after the lead-in.
@@ -583,7 +574,7 @@ def response_statistics(result: RunResult, band=PEM_BAND_HZ, segment_s: float = 
         rms_full[k] = float(np.std(x))
         peak[k] = float(np.max(np.abs(x)))
         mean[k] = float(np.mean(x))
-    dof = welch_dof(nseg)
+    dof = welch_dof(nper, nseg, noverlap)  # exact for the overlapped Hann segments
     alpha = 1.0 - confidence
     lo = dof / stats.chi2.ppf(1.0 - alpha / 2.0, dof)
     hi = dof / stats.chi2.ppf(alpha / 2.0, dof)

@@ -186,12 +186,6 @@ def test_statistics_of_a_sine_in_and_out_of_band():
     assert st.window[0] == pytest.approx(10.0)
 
 
-def test_welch_degrees_of_freedom():
-    assert simulate.welch_dof(1) == pytest.approx(2.0)
-    # Percival & Walden: 50 %-overlapped Hann segments give ~1.89 dof per segment for many segments
-    assert simulate.welch_dof(1000) / 1000 == pytest.approx(1.895, abs=2e-3)
-
-
 def test_default_step_follows_speed():
     assert simulate.default_step(100 / 3.6) == pytest.approx(5e-4)
     assert simulate.default_step(50 / 3.6) == pytest.approx(5e-4)
