@@ -95,4 +95,7 @@ def test_calibrate_prints_and_writes(tmp_path, capsys):
     diff = float(stdout.split("file's laws: ")[1].split()[0])
     assert diff < 1e-9
     from psd_reference.aircraft import load_aircraft
-    assert load_aircraft(target).nonlinear == load_aircraft().nonlinear
+    written, shipped = load_aircraft(target).nonlinear, load_aircraft().nonlinear
+    for gear in ("nose", "main"):
+        for f in ("k1", "k2", "k3", "Cc", "Ce"):  # equal but for the last bits of the PEM's sums
+            assert getattr(written[gear], f) == pytest.approx(getattr(shipped[gear], f), rel=1e-12, abs=0)
