@@ -23,6 +23,7 @@ from psd_reference import montecarlo as mc
 from psd_reference.aircraft import load_aircraft, static_loads
 from psd_reference.linear_model import system_matrices
 from psd_reference.pem import frequency_grid, input_csd, pseudo_excitations
+from timing import best_of  # bench/timing.py, next to this script
 
 
 def baseline_variances(acs, road, freq, speed):
@@ -55,15 +56,6 @@ def baseline_variances(acs, road, freq, speed):
     Y = T @ P[None]
     psd = (Y.real**2 + Y.imag**2).sum(-1)                 # (n, nf, 4)
     return np.trapezoid(psd, freq, axis=1)
-
-
-def best_of(fn, repeat):
-    times, out = [], None
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), out
 
 
 def bench_pem():

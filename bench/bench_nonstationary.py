@@ -7,7 +7,6 @@ Run: python bench/bench_nonstationary.py
 """
 from __future__ import annotations
 
-import time
 
 import numpy as np
 
@@ -15,17 +14,9 @@ from profiles.psd_models import get_preset
 from psd_reference.linear_model import response_key
 from psd_reference.nonstationary import TAKEOFF, evolutionary_psd, scenario_aircraft
 from psd_reference.pem import pem_response
+from timing import best_of  # bench/timing.py, next to this script
 
 MAIN = ("CGA", "PSA", "NGDLC", "MGDLC")
-
-
-def best_of(fn, repeat):
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), out
 
 
 def baseline(ac, road, speeds):

@@ -15,6 +15,7 @@ from psd_reference.aircraft import load_aircraft, static_loads
 from psd_reference.batch import batch_variances, condition_variances, sample_table
 from psd_reference.linear_model import system_matrices
 from psd_reference.pem import frequency_grid, input_csd, pseudo_excitations
+from timing import best_of  # bench/timing.py, next to this script
 
 SPEED = 100 / 3.6
 
@@ -33,15 +34,6 @@ def baseline_condition(ac, road, freq):
                       (ac.kr + 1j * w * ac.cr) * (np.eye(3)[1] - H[4]) / Wr])
         psd[i] = np.real(np.diag(T @ S[i] @ T.conj().T))
     return np.trapezoid(psd, freq, axis=0)
-
-
-def best_of(fn, repeat):
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        out = fn()
-        times.append(time.perf_counter() - t0)
-    return min(times), out
 
 
 def main():
