@@ -52,7 +52,6 @@ def nonlinear_rhs_factory(ac, laws, rows, step):
     kt = np.array(ac.tyre_stiffness)
     ct = np.array(ac.tyre_damping)
     m = np.array(ac.unsprung_masses)
-    g = np.array([[1.0, ac.d, 0.0], [1.0, -ac.e, ac.b], [1.0, -ac.e, -ac.a]])
     coef = np.asarray(rows)
     inv_h = 1.0 / step
     nrows = coef.shape[0]

@@ -4,8 +4,6 @@ from __future__ import annotations
 import os
 import time
 
-import numpy as np
-
 from psd_reference.linear_model import MAIN_RESPONSES, RESPONSE_UNITS
 
 from .cli_common import UsageError, atomic_output, write_csv, write_json

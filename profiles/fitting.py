@@ -155,7 +155,6 @@ def fit_psd(psd: SpatialPSD, model: str, band=None, fraction: int = 3, track: in
         p0 = [c0, w0] + ([math.log10(alpha0)] if fit_alpha else [])
         lb = [-12.0, lo_w] + ([math.log10(nmin) - 4] if fit_alpha else [])
         ub = [12.0, hi_w] + ([math.log10(nmax)] if fit_alpha else [])
-        names = ["C", "w"] + (["alpha"] if fit_alpha else [])
     else:
         low = bands.n_center < n0
         def build(p):
@@ -170,12 +169,9 @@ def fit_psd(psd: SpatialPSD, model: str, band=None, fraction: int = 3, track: in
             return float(np.mean(y[sel] + s * np.log10(bands.n_center[sel]))) + 6.0, s
         c1, w1 = start(low) if low.any() else (preset.C1, preset.w1)
         c2, w2 = start(~low)
-        if fit_alpha:
-            c1 = math.log10(10 ** c1 * 1.0)  # power-law start; the corner is found by the optimiser
         p0 = [c1, w1, c2, w2] + ([math.log10(alpha0)] if fit_alpha else [])
         lb = [-12.0, lo_w, -12.0, lo_w] + ([math.log10(nmin) - 4] if fit_alpha else [])
         ub = [12.0, hi_w, 12.0, hi_w] + ([math.log10(n0)] if fit_alpha else [])
-        names = ["C1", "w1", "C2", "w2"] + (["alpha"] if fit_alpha else [])
 
     def resid(p):
         return model_log(build(p)) - y

@@ -1,6 +1,6 @@
 import numpy as np
 import pytest
-from scipy import signal, stats
+from scipy import signal
 
 from mbs.spectra import (fraction_in_band, smooth_reference, variance_check, welch_band_variance, welch_bands,
                          window_kernel)
