@@ -15,6 +15,9 @@ class UsageError(Exception):
     """Bad input from the user: the CLI prints the message on one line and exits with status 2."""
 
 
+KMH = 1.0 / 3.6  # km/h -> m/s (km/h only at the CLI edge)
+
+
 class RunFailure(Exception):
     """A run that started but could not finish (solver failure): exit status 1."""
 
@@ -26,8 +29,11 @@ def atomic_output(out_dir: str | Path):
     The output folder holds either a complete result or is left as it was: a failed run writes nothing.
     """
     out = Path(out_dir)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    except OSError as exc:
+        raise UsageError(f"cannot write {out}: {exc.strerror or exc}") from None
     try:
         yield tmp
     except BaseException:
@@ -53,22 +59,52 @@ def write_json(path: Path, data) -> None:
 
 
 def write_csv(path: Path, columns: dict, header_comment: str | None = None) -> None:
-    """Write equal-length 1-D arrays as CSV columns (first key first), full float precision."""
+    """Write equal-length 1-D arrays as CSV columns (first key first), 10 significant digits.
+
+    ``#`` comment lines first, then the header row. Formats in blocks (np.savetxt is ~5x slower on 1e6
+    values).
+    """
     names = list(columns)
     data = np.column_stack([np.asarray(columns[k], dtype=float) for k in names])
-    comments = "" if header_comment is None else "".join(f"# {line}\n" for line in header_comment.splitlines())
-    np.savetxt(path, data, delimiter=",", header=comments + ",".join(names), comments="", fmt="%.10g")
+    lines = [] if header_comment is None else [f"# {line}" for line in header_comment.splitlines()]
+    lines.append(",".join(names))
+    fmt = ",".join(["%.10g"] * len(names))
+    with open(path, "w") as fh:
+        fh.write("\n".join(lines) + "\n")
+        for i in range(0, data.shape[0], 20000):
+            fh.write("\n".join(fmt % tuple(row) for row in data[i:i + 20000].tolist()) + "\n")
 
 
-def positive_float(text: str) -> float:
-    """argparse type: a finite number > 0."""
+@contextlib.contextmanager
+def atomic_file(path: str | Path):
+    """Yield a temporary path next to ``path``; it replaces ``path`` only if the block succeeds.
+
+    Creates the parent folder; an OSError (unwritable folder, full disk) becomes a UsageError.
+    """
+    out = Path(path)
     try:
-        value = float(text)
-    except ValueError:
-        raise UsageError(f"expected a number, got {text!r}") from None
-    if not np.isfinite(value) or value <= 0:
-        raise UsageError(f"expected a positive number, got {text!r}")
-    return value
+        out.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{out.stem}.partial-", suffix=out.suffix, dir=out.parent)
+        os.close(fd)
+    except OSError as exc:
+        raise UsageError(f"cannot write {out}: {exc.strerror or exc}") from None
+    try:
+        yield Path(tmp)
+        os.replace(tmp, out)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.remove(tmp)
+        raise
+
+
+def load_aircraft_arg(name_or_path, mass_case: str = "taxi"):
+    """Load the ``--aircraft`` of a command; a bad file or name is a UsageError naming file and field."""
+    from psd_reference.aircraft import ParameterError, load_aircraft
+
+    try:
+        return load_aircraft(name_or_path, mass_case)
+    except ParameterError as exc:
+        raise UsageError(str(exc)) from None
 
 
 def choice(value: str, valid, what: str) -> str:

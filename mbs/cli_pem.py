@@ -10,9 +10,8 @@ from psd_reference.aircraft import MASS_CASES, ParameterError, load_aircraft, re
 from psd_reference.linear_model import MAIN_RESPONSES, RESPONSE_UNITS, RESPONSES
 from psd_reference.pem import frequency_grid, pem_response
 
-from .cli_common import UsageError, atomic_output, choice, write_csv, write_json
-
-KMH = 1.0 / 3.6
+from .cli_common import (KMH, UsageError, atomic_file, atomic_output, choice, load_aircraft_arg, write_csv,
+                         write_json)
 
 
 def add_condition_options(p, speed_default: float = 100.0):
@@ -39,10 +38,7 @@ def resolve_condition(args):
         frequency_grid(args.band, args.df)
     except ValueError as exc:
         raise UsageError(f"--band/--df: {exc}") from None
-    try:
-        ac = load_aircraft(args.aircraft, args.mass)
-    except ParameterError as exc:
-        raise UsageError(str(exc)) from None
+    ac = load_aircraft_arg(args.aircraft, args.mass)
     return ac, get_preset(args.pavement), args.speed * KMH
 
 
@@ -123,8 +119,7 @@ def run_calibrate(args) -> int:
     if args.write:
         out = Path(args.write)
         text = replace_nonlinear_section(path.read_text(), nonlinear_toml_section(laws, stats, condition, xc, ratio))
-        tmp = out.with_name(f".{out.name}.partial")
-        tmp.write_text(text)
-        tmp.replace(out)
+        with atomic_file(out) as tmp:
+            tmp.write_text(text)
         print(f"wrote {out}")
     return 0

@@ -3,9 +3,7 @@ from __future__ import annotations
 
 import contextlib
 import math
-import os
 import sys
-import tempfile
 import warnings
 from pathlib import Path
 
@@ -19,7 +17,7 @@ from profiles.profile_io import UNITS_M, read_profile, save_profile
 from profiles.psd_models import DEFAULT_PRESET, get_preset, preset_names
 from profiles.synthesis import AMPLITUDE_KINDS, DEFAULT_BAND, DEFAULT_DX, DEFAULT_TAPER, synthesize
 
-from .cli_common import UsageError, atomic_output, choice, write_csv, write_json
+from .cli_common import UsageError, atomic_file, atomic_output, choice, load_aircraft_arg, write_csv, write_json
 
 
 @contextlib.contextmanager
@@ -48,11 +46,7 @@ def _tracks(text: str):
 
 
 def _default_tracks(aircraft: str):
-    from psd_reference.aircraft import ParameterError, load_aircraft
-    try:
-        return list(load_aircraft(aircraft).wheel_y)
-    except ParameterError as exc:
-        raise UsageError(str(exc)) from None
+    return list(load_aircraft_arg(aircraft).wheel_y)
 
 
 def _add_input_options(p):
@@ -133,16 +127,8 @@ def run_synth(args) -> int:
         prof = synthesize(get_preset(args.pavement), tracks, length=args.length, dx=args.dx,
                           band=tuple(args.band), seed=args.seed, amplitudes=args.amplitudes,
                           coherence=args.coherence, taper_length=args.taper)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.stem}.partial-", suffix=out.suffix, dir=out.parent)
-    os.close(fd)
-    try:
+    with atomic_file(out) as tmp:
         save_profile(prof, tmp)
-        os.replace(tmp, out)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.remove(tmp)
-        raise
     rms = np.sqrt(np.mean(prof.tracks[:, prof.x >= args.taper] ** 2, axis=1))
     print(f"{out}: {prof.ntracks} tracks x {prof.x.size} stations, {args.pavement}, seed {args.seed}; "
           f"rms after the taper [mm]: {', '.join(f'{1e3 * r:.3f}' for r in rms)}; "

@@ -5,17 +5,14 @@ import json
 import math
 from pathlib import Path
 
-import numpy as np
-
 from profiles.coherence import COHERENCE_KINDS
 from profiles.psd_models import DEFAULT_PRESET, get_preset, preset_names
 from profiles.synthesis import DEFAULT_BAND
-from psd_reference.aircraft import ParameterError, load_aircraft, static_loads, static_strut_loads
+from psd_reference.aircraft import ParameterError, static_loads, static_strut_loads
 from psd_reference.linear_model import MAIN_RESPONSES, RESPONSE_UNITS
 
-from .cli_common import RunFailure, UsageError, atomic_output, choice, write_json
-
-KMH = 1.0 / 3.6
+from .cli_common import (KMH, RunFailure, UsageError, atomic_output, choice, load_aircraft_arg, write_csv,
+                         write_json)
 SCENARIO_CHOICES = ("taxi", "takeoff", "landing")
 
 
@@ -114,21 +111,6 @@ def _progress_bar(total_hint: str):
     return update
 
 
-def _fast_csv(path: Path, columns: dict, header_comment: str | None = None) -> None:
-    """CSV of equal-length columns, 10 significant digits (np.savetxt is ~5x slower on 1e6 values)."""
-    names = list(columns)
-    data = np.column_stack([np.asarray(columns[k], dtype=float) for k in names])
-    lines = [] if header_comment is None else [f"# {line}" for line in header_comment.splitlines()]
-    lines.append(",".join(names))
-    fmt = ",".join(["%.10g"] * len(names))
-    with open(path, "w") as fh:
-        fh.write("\n".join(lines) + "\n")
-        chunk = 20000
-        for i in range(0, data.shape[0], chunk):
-            block = data[i:i + chunk]
-            fh.write("\n".join(fmt % tuple(row) for row in block.tolist()) + "\n")
-
-
 def run_cli(args) -> int:
     from . import simulate
     from .model import default_gear_laws, gear_laws
@@ -141,10 +123,7 @@ def run_cli(args) -> int:
     if scenario.duration < lead_in + 1.0:
         raise UsageError(f"--duration {scenario.duration:g} s leaves no statistics: the first {lead_in:g} s "
                          f"are the lead-in (10 s or 50 m); run at least {lead_in + 1.0:g} s")
-    try:
-        ac = load_aircraft(args.aircraft, scenario.mass_case)
-    except ParameterError as exc:
-        raise UsageError(str(exc)) from None
+    ac = load_aircraft_arg(args.aircraft, scenario.mass_case)
     mode = "linear" if args.linear else "nonlinear"
     laws = None
     if mode == "nonlinear":
@@ -231,8 +210,8 @@ def run_cli(args) -> int:
         cols = {"t_s": result.t, "s_m": result.s, "v_mps": result.v}
         cols.update({k: result.series[k] for k in simulate.SERIES})
         units = ", ".join(f"{k} [{simulate.SERIES_UNITS[k]}]" for k in simulate.SERIES)
-        _fast_csv(tmp / "timeseries.csv", cols, header_comment=f"taxisim run: {title}\nunits: {units}")
-        _fast_csv(tmp / "inputs.csv", {"t_s": result.t, "q_n": result.q[:, 0], "q_r": result.q[:, 1],
+        write_csv(tmp / "timeseries.csv", cols, header_comment=f"taxisim run: {title}\nunits: {units}")
+        write_csv(tmp / "inputs.csv", {"t_s": result.t, "q_n": result.q[:, 0], "q_r": result.q[:, 1],
                                        "q_l": result.q[:, 2], "dq_n": result.dq[:, 0], "dq_r": result.dq[:, 1],
                                        "dq_l": result.dq[:, 2]},
                   header_comment="wheel inputs applied: ground elevation q [m] and rate dq [m/s] under the nose, "
@@ -241,7 +220,7 @@ def run_cli(args) -> int:
         welch_cols = {"freq_hz": stats.freq, **{k: stats.psd[k] for k in simulate.SERIES
                                                  if k in ("CGA", "PSA", "NGDLC", "MGDLC_R", "MGDLC_L")
                                                  or k.startswith("stroke")}}
-        _fast_csv(tmp / "welch.csv", welch_cols,
+        write_csv(tmp / "welch.csv", welch_cols,
                   header_comment=f"Welch PSDs (one-sided, Hann, 50 % overlap, {stats.segment_s:g} s segments, "
                                  f"{stats.dof:.1f} dof), window {stats.window[0]:g}-{stats.window[1]:g} s; "
                                  f"95 % band = PSD x [{stats.ci_low:.4g}, {stats.ci_high:.4g}]")

@@ -21,10 +21,11 @@ DEFAULT_DF_HZ = 0.01
 
 
 def frequency_grid(band=DEFAULT_BAND_HZ, df: float = DEFAULT_DF_HZ) -> np.ndarray:
-    """Uniform grid from band[0] to band[1] inclusive with step df [Hz] (0.1-30 Hz, 0.01 Hz: 2991 points)."""
+    """Uniform grid from band[0] > 0 to band[1] inclusive with step df [Hz] (0.1-30 Hz, 0.01 Hz: 2991 points)."""
     fmin, fmax = float(band[0]), float(band[1])
-    if not (np.isfinite(fmin) and np.isfinite(fmax)) or fmin < 0 or fmax <= fmin:
-        raise ValueError(f"frequency band must satisfy 0 <= fmin < fmax, got {fmin} {fmax}")
+    if not (np.isfinite(fmin) and np.isfinite(fmax)) or fmin <= 0 or fmax <= fmin:
+        raise ValueError(f"frequency band must satisfy 0 < fmin < fmax (the roughness PSDs are infinite at "
+                         f"0 Hz), got {fmin:g} {fmax:g}")
     if not np.isfinite(df) or df <= 0:
         raise ValueError(f"frequency step df must be positive, got {df}")
     if df > fmax - fmin:

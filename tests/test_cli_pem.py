@@ -49,6 +49,7 @@ def test_pem_options(tmp_path, capsys):
     (["--speed", "-20"], "--speed must be positive"),
     (["--band", "30", "0.1"], "fmin < fmax"),
     (["--band", "1", "1"], "fmin < fmax"),
+    (["--band", "0", "30", "--pavement", "iso-c"], "infinite at 0 Hz"),
     (["--df", "0"], "df must be positive"),
     (["--df", "-0.1"], "df must be positive"),
 ])
@@ -99,3 +100,13 @@ def test_calibrate_prints_and_writes(tmp_path, capsys):
     for gear in ("nose", "main"):
         for f in ("k1", "k2", "k3", "Cc", "Ce"):  # equal but for the last bits of the PEM's sums
             assert getattr(written[gear], f) == pytest.approx(getattr(shipped[gear], f), rel=1e-12, abs=0)
+
+
+def test_calibrate_write_into_new_folder_and_unwritable_place(tmp_path, capsys):
+    target = tmp_path / "new" / "dir" / "cal.toml"
+    assert run(capsys, "calibrate", "--write", str(target))[0] == 0 and target.is_file()
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    code, _, err = run(capsys, "calibrate", "--write", str(blocker / "sub" / "cal.toml"))
+    assert code == 2 and "cannot write" in err and len(err.strip().splitlines()) == 1
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []

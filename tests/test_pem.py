@@ -14,7 +14,7 @@ from tests.canonical import SPEED_REF, base_excited_sdof
 def test_frequency_grid_default_has_2991_points():
     f = frequency_grid()
     assert f.size == 2991 and f[0] == 0.1 and f[-1] == pytest.approx(30.0)
-    for band, df, match in [((30, 1), 0.01, "fmin < fmax"), ((1, 1), 0.01, "fmin < fmax"),
+    for band, df, match in [((30, 1), 0.01, "fmin < fmax"), ((1, 1), 0.01, "fmin < fmax"), ((0, 30), 0.01, "infinite at 0 Hz"),
                             ((0.1, 30), 0.0, "df must be positive"), ((0.1, 30), -1, "df must be positive"),
                             ((0.1, 0.2), 1.0, "wider than the band")]:
         with pytest.raises(ValueError, match=match):
