@@ -158,17 +158,21 @@ class Aircraft:
         return out
 
 
-def static_loads(ac: Aircraft, lift: float = 0.0):
-    """Static wheel loads (Wn, Wr, Wl) [N] of the tripod, with a lift force at the CG [N].
+def tripod_loads(Ms, mn, mr, ml, a: float, b: float, d: float, e: float, lift=0.0):
+    """Static wheel loads (Wn, Wr, Wl) [N] of the tripod; masses may be arrays (Monte Carlo samples).
 
-    SPEC section 3 (at rest, lift = 0) and section 9 (lift reduces the sprung weight).
+    SPEC section 3 (at rest, lift = 0) and section 9 (lift at the CG reduces the sprung weight).
     """
-    w_s = ac.Ms * G - lift
-    total = ac.d + ac.e
-    wn = w_s * ac.e / total + ac.mn * G
-    wr = w_s * ac.d / total * ac.a / (ac.a + ac.b) + ac.mr * G
-    wl = w_s * ac.d / total * ac.b / (ac.a + ac.b) + ac.ml * G
-    return (wn, wr, wl)
+    w_s = Ms * G - lift
+    total = d + e
+    return (w_s * e / total + mn * G,
+            w_s * d / total * a / (a + b) + mr * G,
+            w_s * d / total * b / (a + b) + ml * G)
+
+
+def static_loads(ac: Aircraft, lift: float = 0.0):
+    """Static wheel loads (Wn, Wr, Wl) [N] of an aircraft with a lift force at the CG [N]."""
+    return tripod_loads(ac.Ms, ac.mn, ac.mr, ac.ml, ac.a, ac.b, ac.d, ac.e, lift)
 
 
 def static_strut_loads(ac: Aircraft, lift: float = 0.0):

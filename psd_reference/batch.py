@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .aircraft import G
+from .aircraft import tripod_loads
 from .linear_model import symmetric3_inverse
 
 BATCH_RESPONSES = ("CGA", "PSA", "NGDLC", "MGDLC")
@@ -91,8 +91,7 @@ def _chunk_variances(par: dict, geo: tuple, w: np.ndarray, P: np.ndarray, wts: n
         for i, y in enumerate((zs, zs + xp * th, rel_n, rel_r)):
             psd[i] += y.real**2
             psd[i] += y.imag**2
-    W_n = G * (par["Ms"] * e / (d + e) + par["mn"])
-    W_r = G * (par["Ms"] * d / (d + e) * a / (a + b) + par["mr"])
+    W_n, W_r, _ = tripod_loads(par["Ms"], par["mn"], par["mr"], par["ml"], a, b, d, e)
     w4 = w2 * w2
     out = np.empty((c00.shape[0], 4))
     # row sums (not BLAS matrix products) so a sample's result does not depend on the chunking

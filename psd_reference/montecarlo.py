@@ -147,14 +147,21 @@ def draw_design(seed: int, n: int, cov: float = DEFAULT_COV, truncation: float =
 
 
 # ------------------------------------------------------------------------------------------- statistics
-def coefficient_of_variation(x, axis: int = 0) -> np.ndarray:
-    """std (ddof = 1) / mean along ``axis``; exactly 0 when all values are equal.
+def sample_statistics(x, axis: int = 0) -> tuple:
+    """Mean, standard deviation (ddof = 1) and their ratio (CoV) along ``axis``: ``(mean, std, cov)``.
 
     The data are shifted by their first value first, so equal values give a zero spread without rounding.
     """
     x = np.moveaxis(np.asarray(x, dtype=float), axis, 0)
     d = x - x[0]
-    return d.std(axis=0, ddof=1) / (x[0] + d.mean(axis=0))
+    mean = x[0] + d.mean(axis=0)
+    std = d.std(axis=0, ddof=1)
+    return mean, std, std / mean
+
+
+def coefficient_of_variation(x, axis: int = 0) -> np.ndarray:
+    """std (ddof = 1) / mean along ``axis``; exactly 0 when all values are equal (:func:`sample_statistics`)."""
+    return sample_statistics(x, axis)[2]
 
 
 def cov_standard_error(x, axis: int = 0) -> np.ndarray:
@@ -530,9 +537,7 @@ def monte_carlo_study(ac: Aircraft, samples: int = DEFAULT_SAMPLES, seed: int = 
     finally:
         _CONTEXT.clear()
     var = np.stack([variance[c] for c in cases])
-    d = var - var[:, :1]
-    mean = var[:, 0] + d.mean(axis=1)
-    std = d.std(axis=1, ddof=1)
+    mean, std, cov_out = sample_statistics(var, axis=1)
     settings = {"samples": int(samples), "seed": int(seed), "cov_input": float(cov),
                 "truncation_sigma": float(truncation), "speed_mps": float(speed), "pavement": pavement,
                 "coherence": coherence, "band_hz": [float(band[0]), float(band[1])], "df_hz": float(df),
@@ -540,7 +545,7 @@ def monte_carlo_study(ac: Aircraft, samples: int = DEFAULT_SAMPLES, seed: int = 
                 "roughness_distribution": "uniform within PRESET_RANGES, independent" if random_roughness
                 else None}
     return MonteCarloResult(cases=cases, responses=RESPONSES, variance=var, mean_variance=mean,
-                            std_variance=std, cov=std / mean,
+                            std_variance=std, cov=cov_out,
                             cov_stderr=np.stack([cov_standard_error(v) for v in var]),
                             nominal_variance=nominal, factors=design["factors"],
                             roughness_values=design["roughness_values"], settings=settings)

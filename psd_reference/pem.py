@@ -122,7 +122,7 @@ def input_csd(ac: Aircraft, roughness, freq, speed: float, coherence: str = "iso
 def pem_response(ac: Aircraft, roughness, speed: float, coherence: str = "isotropic",
                  band=DEFAULT_BAND_HZ, df: float = DEFAULT_DF_HZ, method: str = "eig",
                  spatial_band=None, contact_length=None, strut_stiffness=None, strut_damping=None,
-                 pavement_name: str | None = None) -> PEMResult:
+                 pavement_name: str | None = None, pseudo=None) -> PEMResult:
     """Response PSDs of every output at constant speed by the PEM.
 
     Parameters
@@ -137,12 +137,17 @@ def pem_response(ac: Aircraft, roughness, speed: float, coherence: str = "isotro
     spatial_band : (nmin, nmax) [cycles/m] or None; restrict the roughness as a synthesised profile is.
     contact_length : float or None; tyre-enveloping length [m].
     strut_stiffness, strut_damping : equivalent strut values (n, r, l) replacing the file's.
+    pseudo : ndarray (nfreq, 3, 3), optional
+        Pseudo-excitations of this condition's input already computed (they do not depend on the struts:
+        the statistical linearisation reuses them over its iterations).
     """
     if not np.isfinite(speed) or speed <= 0:
         raise ValueError(f"speed must be positive, got {speed!r}")
     freq = frequency_grid(band, df)
-    S = input_csd(ac, roughness, freq, speed, coherence, spatial_band, contact_length)
-    P = pseudo_excitations(S, method)
+    if pseudo is None:
+        pseudo = pseudo_excitations(input_csd(ac, roughness, freq, speed, coherence, spatial_band,
+                                              contact_length), method)
+    P = pseudo
     p = GearParams.from_aircraft(ac, strut_stiffness, strut_damping)
     H = frf_condensed(p, freq)
     rows = output_rows(H, freq, p)

@@ -14,7 +14,8 @@ import numpy as np
 from scipy.optimize import brentq
 
 from .aircraft import Aircraft, GearLaw, static_strut_loads
-from .pem import DEFAULT_BAND_HZ, DEFAULT_DF_HZ, PEMResult, pem_response
+from .pem import (DEFAULT_BAND_HZ, DEFAULT_DF_HZ, PEMResult, frequency_grid, input_csd, pem_response,
+                  pseudo_excitations)
 
 SQRT_2_OVER_PI = math.sqrt(2.0 / math.pi)
 GEAR_NAMES = ("n", "r", "l")
@@ -113,9 +114,12 @@ def statistical_linearisation(ac: Aircraft, roughness, speed: float, coherence: 
     dW = np.subtract(static_strut_loads(ac, lift), static_strut_loads(ac, 0.0))
     K = np.array(ac.strut_stiffness, dtype=float)
     C = np.array(ac.strut_damping, dtype=float)
+    # the input does not depend on the struts: factor it once for all iterations
+    P = pseudo_excitations(input_csd(ac, roughness, frequency_grid(band, df), speed, coherence, spatial_band,
+                                     contact_length))
     for it in range(1, max_iter + 1):
         pem = pem_response(ac, roughness, speed, coherence, band, df, spatial_band=spatial_band,
-                           contact_length=contact_length, strut_stiffness=K, strut_damping=C)
+                           contact_length=contact_length, strut_stiffness=K, strut_damping=C, pseudo=P)
         sx, su = strut_statistics(pem)
         mu = np.array([mean_stroke(law, sx[i], su[i], dW[i]) for i, law in enumerate(laws)])
         K_new = np.array([equivalent_stiffness(law, mu[i], sx[i]) for i, law in enumerate(laws)])
@@ -125,7 +129,7 @@ def statistical_linearisation(ac: Aircraft, roughness, speed: float, coherence: 
         K, C = K_new, (C_new if change < 0.5 else 0.5 * (C + C_new))
         if change < tol:
             pem = pem_response(ac, roughness, speed, coherence, band, df, spatial_band=spatial_band,
-                               contact_length=contact_length, strut_stiffness=K, strut_damping=C)
+                               contact_length=contact_length, strut_stiffness=K, strut_damping=C, pseudo=P)
             return StatLinResult(K_eq=tuple(K), C_eq=tuple(C), mu=tuple(mu), sx=tuple(sx), su=tuple(su),
                                  iterations=it, rel_change=change, pem=pem)
         if not np.all(np.isfinite(K)) or not np.all(np.isfinite(C)) or np.any(K <= 0) or np.any(C <= 0):
