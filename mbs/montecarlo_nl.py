@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from psd_reference.montecarlo import (DEFAULT_COV, DEFAULT_SPEED, DEFAULT_TRUNCATION, GROUPS, RESPONSES,
-                                      STRUCTURAL_GROUPS, coefficient_of_variation, cov_standard_error,
+                                      STRUCTURAL_GROUPS, cov_standard_error, sample_statistics,
                                       truncated_normal)
 
 PROFILE = "profile"
@@ -290,9 +290,7 @@ def collect(study: NonlinearStudy, records: dict) -> NonlinearResult:
     ordered = tuple(records[(c, i)] for c in study.cases for i in range(study.samples))
     var = np.array([[r["variance"][k] for k in RESPONSES] for r in ordered], dtype=float)
     var = var.reshape(len(study.cases), study.samples, len(RESPONSES))
-    d = var - var[:, :1]
-    mean = var[:, 0] + d.mean(axis=1)
-    cov = np.stack([coefficient_of_variation(v) for v in var])
+    mean, _, cov = sample_statistics(var, axis=1)
     return NonlinearResult(study=study, cases=study.cases, responses=RESPONSES, variance=var,
                            mean_variance=mean, cov=cov,
                            cov_stderr=np.stack([cov_standard_error(v) for v in var]), records=ordered)

@@ -85,6 +85,16 @@ def test_estimator_on_a_power_of_one_truncated_normal_parameter(power):
     assert mc.cov_standard_error(f**power) == pytest.approx(se, rel=0.05)
 
 
+def test_sample_statistics_closed_form_and_exact_zero_spread():
+    mean, std, cov = mc.sample_statistics(np.array([[1.0, 5.0], [2.0, 5.0], [3.0, 5.0]]))
+    np.testing.assert_allclose(mean, [2.0, 5.0], rtol=1e-15)
+    np.testing.assert_allclose(std, [1.0, 0.0], rtol=1e-15)
+    np.testing.assert_allclose(cov, [0.5, 0.0], rtol=1e-15)
+    x = np.full((4, 2), 0.1)  # equal values: exactly zero spread, no rounding residue
+    assert np.all(mc.sample_statistics(x, axis=0)[1] == 0.0)
+    np.testing.assert_array_equal(mc.sample_statistics(x.T, axis=1)[2], mc.coefficient_of_variation(x))
+
+
 def test_truncated_normal_is_truncated_and_seeded():
     z = mc.truncated_normal(np.random.default_rng(5), 200000, 1.5)
     assert np.all(np.abs(z) <= 1.5)
