@@ -10,8 +10,8 @@ from pathlib import Path
 
 from profiles.psd_models import DEFAULT_PRESET, PRESET_RANGES, preset_names
 from psd_reference.aircraft import MASS_CASES, ParameterError, load_aircraft
-from psd_reference.montecarlo import (DEFAULT_COV, DEFAULT_SAMPLES, GROUPS, ROUGHNESS, RESPONSES,
-                                      monte_carlo_study)
+from psd_reference.montecarlo import (DEFAULT_COV, DEFAULT_SAMPLES, DEFAULT_TRUNCATION, GROUPS, ROUGHNESS,
+                                      RESPONSES, check_cov, monte_carlo_study)
 
 from .cli_common import UsageError, atomic_output, choice, write_json
 
@@ -28,7 +28,8 @@ def register(sub):
     p.add_argument("--samples", type=int, default=None,
                    help=f"samples per group (default {DEFAULT_SAMPLES}; {NONLINEAR_SAMPLES} with --nonlinear)")
     p.add_argument("--seed", type=int, default=0, help="seed of every draw (default 0)")
-    p.add_argument("--cov", type=float, default=DEFAULT_COV, help="coefficient of variation (default 0.05)")
+    p.add_argument("--cov", type=float, default=DEFAULT_COV, help="coefficient of variation (default 0.05; below 0.25, so that every "
+                        "factor 1 + cov z, |z| <= 4, is positive)")
     p.add_argument("--nonlinear", action="store_true",
                    help="run the nonlinear Exudyn model per sample instead of the PEM (resumable)")
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
@@ -60,8 +61,10 @@ def _check(args):
         raise UsageError(f"--samples must be at least 2, got {args.samples}")
     if args.workers < 1:
         raise UsageError(f"--workers must be at least 1, got {args.workers}")
-    if not math.isfinite(args.cov) or args.cov < 0:
-        raise UsageError(f"--cov must be >= 0, got {args.cov:g}")
+    try:
+        check_cov(args.cov, DEFAULT_TRUNCATION)
+    except ValueError as exc:
+        raise UsageError(f"--cov: {exc}") from None
     if not math.isfinite(args.speed) or args.speed <= 0:
         raise UsageError(f"--speed must be positive [km/h], got {args.speed:g}")
     choice(args.pavement, preset_names(), "pavement preset")

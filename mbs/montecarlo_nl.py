@@ -35,8 +35,8 @@ from pathlib import Path
 import numpy as np
 
 from psd_reference.montecarlo import (DEFAULT_COV, DEFAULT_SPEED, DEFAULT_TRUNCATION, GROUPS, RESPONSES,
-                                      STRUCTURAL_GROUPS, cov_standard_error, sample_statistics,
-                                      truncated_normal)
+                                      STRUCTURAL_GROUPS, check_cov, cov_standard_error,
+                                      sample_statistics, truncated_normal)
 
 PROFILE = "profile"
 NL_CASES = (*GROUPS, PROFILE)
@@ -82,8 +82,7 @@ class NonlinearStudy:
                 raise ValueError(f"unknown Monte Carlo case {c!r}; valid: {', '.join(NL_CASES)}")
         if self.profile not in PROFILE_MODES:
             raise ValueError(f"unknown profile mode {self.profile!r}; valid: {', '.join(PROFILE_MODES)}")
-        if not np.isfinite(self.cov) or self.cov < 0:
-            raise ValueError(f"coefficient of variation must be >= 0, got {self.cov!r}")
+        check_cov(self.cov, self.truncation)
 
     def header(self) -> dict:
         """The study's identity, written as the first line of the results file."""

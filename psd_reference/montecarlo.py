@@ -74,6 +74,22 @@ def truncated_normal(rng: np.random.Generator, n: int, truncation: float = DEFAU
     return ndtri(rng.uniform(lo, 1.0 - lo, n))
 
 
+def check_cov(cov: float, truncation: float = DEFAULT_TRUNCATION) -> None:
+    """Raise ValueError unless every factor ``1 + cov z``, ``|z| <= truncation``, is positive.
+
+    That needs ``0 <= cov`` and ``cov * truncation < 1`` (cov < 0.25 at the default 4 sigma: cov = 0.5
+    would give factors down to -1).
+    """
+    if not np.isfinite(truncation) or truncation <= 0:
+        raise ValueError(f"truncation must be a positive number of sigmas, got {truncation!r}")
+    if not np.isfinite(cov) or cov < 0:
+        raise ValueError(f"coefficient of variation must be >= 0, got {cov!r}")
+    if cov * truncation >= 1.0:
+        raise ValueError(f"coefficient of variation {cov:g} is too large for draws truncated at "
+                         f"{truncation:g} sigma: factors 1 + cov z reach {1.0 - cov * truncation:g} <= 0; "
+                         f"it must be < {1.0 / truncation:g}")
+
+
 def case_rng(seed: int, case_index: int) -> np.random.Generator:
     """Generator of one case: its stream depends only on (seed, case index), not on the other cases."""
     return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(case_index,)))
@@ -120,8 +136,7 @@ def draw_design(seed: int, n: int, cov: float = DEFAULT_COV, truncation: float =
     other in GROUPS order from its own stream; ``roughness`` has its own stream. With a roughness pavement,
     ``design["roughness_values"][case]`` holds the drawn parameters of the ``roughness`` and ``all`` cases.
     """
-    if not np.isfinite(cov) or cov < 0:
-        raise ValueError(f"coefficient of variation must be >= 0, got {cov!r}")
+    check_cov(cov, truncation)
     if n < 2:
         raise ValueError(f"a Monte Carlo study needs at least 2 samples, got {n}")
     design = {"factors": {}, "roughness_values": {}}

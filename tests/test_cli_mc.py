@@ -51,13 +51,16 @@ def test_random_roughness_adds_the_roughness_case(tmp_path):
     (("--random-roughness", "--pavement", "iso-c"), "needs a pavement with ranges"),
     (("--random-roughness", "--nonlinear"), "PEM option"),
     (("--cov", -1), "--cov"),
+    (("--cov", 0.5), "--cov: coefficient of variation 0.5 is too large"),
+    (("--nonlinear", "--cov", 0.25), "must be < 0.25"),
     (("--nonlinear", "--duration", 5), "lead-in"),
     (("--aircraft", "nope"), "unknown aircraft"),
 ])
 def test_bad_input_exits_2_and_writes_nothing(tmp_path, capsys, args, message):
     out = tmp_path / "x"
     assert run_cli(*args, "--out", out) == 2
-    assert message in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1
     assert not out.exists()
 
 

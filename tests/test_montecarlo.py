@@ -191,6 +191,11 @@ def test_errors():
         mc.monte_carlo_study(ac, samples=3, cases=("Mz",), **COARSE)
     with pytest.raises(ValueError, match="must be >= 0"):
         mc.monte_carlo_study(ac, samples=3, cov=-0.1, **COARSE)
+    with pytest.raises(ValueError, match=r"0.25 is too large .* 4 sigma: factors 1 \+ cov z reach 0 <= 0"):
+        mc.monte_carlo_study(ac, samples=3, cov=0.25, **COARSE)
+    with pytest.raises(ValueError, match=r"reach -1 <= 0; it must be < 0.5"):
+        mc.draw_design(0, 3, cov=1.0, truncation=2.0)
+    mc.check_cov(0.2499)  # just inside: the lowest factor is 1e-4
     with pytest.raises(ValueError, match="random roughness needs a preset with ranges"):
         mc.monte_carlo_study(ac, samples=3, pavement="iso-c", random_roughness=True, **COARSE)
     with pytest.raises(ValueError, match="needs a roughness pavement"):

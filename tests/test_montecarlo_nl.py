@@ -163,6 +163,10 @@ def test_study_errors():
         nl.NonlinearStudy(samples=3, cases=("Mass",))
     with pytest.raises(ValueError, match="unknown profile mode"):
         nl.NonlinearStudy(samples=3, profile="random")
+    with pytest.raises(ValueError, match=r"0.5 is too large .* 4 sigma: factors 1 \+ cov z reach -1 <= 0"):
+        nl.NonlinearStudy(samples=3, cov=0.5)
+    with pytest.raises(ValueError, match="must be < 0.1"):
+        nl.NonlinearStudy(samples=3, cov=0.2, truncation=10.0)
     with pytest.raises(ValueError, match="not finished"):
         nl.collect(study(), {})
 
