@@ -231,8 +231,6 @@ def run_cli(args) -> int:
             fig.savefig(tmp / "timeseries.png", dpi=100)
             fig = plot_welch(stats, pem, title)
             fig.savefig(tmp / "welch.png", dpi=100)
-            import matplotlib.pyplot as plt
-            plt.close("all")
     print(f"{title}: {summary['duration_s']:g} s, step {summary['step_s'] * 1e3:g} ms, "
           f"build {result.timing['build_s']:.2f} s, solve {result.timing['solve_s']:.2f} s")
     print(f"  {'response':<8} {'rms':>11} {'rms_full':>11} {'peak':>11} {'PEM rms':>11}  unit")

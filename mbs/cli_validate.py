@@ -23,14 +23,13 @@ def register(sub):
 
 
 def _plot_linear(res: dict, path):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # no pyplot: no global state or backend choice
 
     sp = res["_spectra"]
     f = sp["freq"]
     sel = (f >= COMPARE_BAND_HZ[0]) & (f <= COMPARE_BAND_HZ[1])
-    fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
+    fig = Figure(figsize=(10, 7))
+    axes = fig.subplots(2, 2, sharex=True)
     for ax, k in zip(axes.ravel(), MAIN_RESPONSES):
         s = sp[k]
         r = res["responses"][k]
@@ -48,16 +47,14 @@ def _plot_linear(res: dict, path):
                  f"{res['record_s']:.0f} s")
     fig.tight_layout()
     fig.savefig(path, dpi=100)
-    plt.close(fig)
 
 
 def _plot_ratios(nonlinear: list, path):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # no pyplot: no global state or backend choice
 
     speeds = sorted({r["speed_kmh"] for r in nonlinear})
-    fig, axes = plt.subplots(1, len(MAIN_RESPONSES), figsize=(14, 4), sharey=True)
+    fig = Figure(figsize=(14, 4))
+    axes = fig.subplots(1, len(MAIN_RESPONSES), sharey=True)
     for ax, k in zip(axes, MAIN_RESPONSES):
         for v in speeds:
             rows = sorted((r for r in nonlinear if r["speed_kmh"] == v), key=lambda r: r["roughness_scale"])
@@ -72,7 +69,6 @@ def _plot_ratios(nonlinear: list, path):
     axes[0].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=100)
-    plt.close(fig)
 
 
 def _report(results: dict, plan_name: str, elapsed: float, figures: dict) -> str:

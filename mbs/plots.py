@@ -4,17 +4,16 @@ from __future__ import annotations
 from psd_reference.linear_model import MAIN_RESPONSES, RESPONSE_UNITS, response_key
 
 
-def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
+def _figure_class():
+    from matplotlib.figure import Figure  # no pyplot: no global state or backend choice
+    return Figure
 
 
 def plot_time_histories(result, title: str | None = None, stats_start: float | None = None):
     """CGA, PSA, NGDLC, MGDLC (right main) against time, with the statistics window marked."""
-    plt = _plt()
-    fig, axes = plt.subplots(4, 1, figsize=(11, 9), sharex=True)
+    Figure = _figure_class()
+    fig = Figure(figsize=(11, 9))
+    axes = fig.subplots(4, 1, sharex=True)
     t0 = result.stats_start if stats_start is None else stats_start
     for ax, name in zip(axes, MAIN_RESPONSES):
         key = response_key(name)
@@ -39,8 +38,9 @@ def plot_welch(stats, pem=None, title: str | None = None):
     stats : mbs.simulate.Statistics
     pem : psd_reference.pem.PEMResult, optional
     """
-    plt = _plt()
-    fig, axes = plt.subplots(2, 2, figsize=(11, 8), sharex=True)
+    Figure = _figure_class()
+    fig = Figure(figsize=(11, 8))
+    axes = fig.subplots(2, 2, sharex=True)
     sel = stats.freq > 0
     f = stats.freq[sel]
     for ax, name in zip(axes.ravel(), MAIN_RESPONSES):

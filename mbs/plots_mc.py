@@ -13,14 +13,13 @@ def plot_cov_bars(cases, responses, cov, stderr=None, title: str | None = None):
     cov : array (ncases, nresponses) [-]
     stderr : array like cov, optional; drawn as 95 % error bars (+/- 1.96 standard errors)
     """
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # no pyplot: no global state or backend choice
 
     cov = np.asarray(cov, dtype=float)
     x = np.arange(len(cases))
     width = 0.8 / len(responses)
-    fig, ax = plt.subplots(figsize=(max(7.0, 0.75 * len(cases) + 2), 4.2))
+    fig = Figure(figsize=(max(7.0, 0.75 * len(cases) + 2), 4.2))
+    ax = fig.subplots()
     for j, r in enumerate(responses):
         err = None if stderr is None else 1.96 * np.asarray(stderr)[:, j]
         ax.bar(x + (j - (len(responses) - 1) / 2) * width, 100 * cov[:, j], width, label=r,

@@ -13,11 +13,9 @@ _LABEL = {"CGA": "CG acceleration", "PSA": "pilot-station acceleration", "NGDLC"
           "MGDLC": "main-gear DLC (right)"}
 
 
-def _pyplot():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
+def _figure_class():
+    from matplotlib.figure import Figure  # no pyplot: no global state or backend choice
+    return Figure
 
 
 def _psd_unit(name: str) -> str:
@@ -33,11 +31,11 @@ def plot_maps(results, responses=None, title: str | None = None):
     """
     from matplotlib.colors import LogNorm
 
-    plt = _pyplot()
+    Figure = _figure_class()
     results = list(results)
     names = list(responses or results[0].responses)
-    fig, axes = plt.subplots(len(names), len(results), figsize=(5.2 * len(results), 2.6 * len(names)),
-                             squeeze=False, constrained_layout=True)
+    fig = Figure(figsize=(5.2 * len(results), 2.6 * len(names)), layout="constrained")
+    axes = fig.subplots(len(names), len(results), squeeze=False)
     for r, name in enumerate(names):
         vmax = max(float(np.max(res.psd[name])) for res in results)
         positive = [res.psd[name][res.psd[name] > 0] for res in results]
@@ -67,11 +65,11 @@ def plot_sigma(results, ensembles=None, responses=None, title: str | None = None
     ensembles : dict scenario -> EnsembleResult (optional); drawn as points at the window centres with the
     confidence interval of the ensemble estimate, analysed windows filled, the others open.
     """
-    plt = _pyplot()
+    Figure = _figure_class()
     results = list(results)
     names = list(responses or results[0].responses)
-    fig, axes = plt.subplots(len(names), len(results), figsize=(5.2 * len(results), 2.4 * len(names)),
-                             squeeze=False, sharex="col", constrained_layout=True)
+    fig = Figure(figsize=(5.2 * len(results), 2.4 * len(names)), layout="constrained")
+    axes = fig.subplots(len(names), len(results), squeeze=False, sharex="col")
     for c, res in enumerate(results):
         ens = (ensembles or {}).get(res.scenario)
         for r, name in enumerate(names):

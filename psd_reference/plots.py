@@ -6,11 +6,10 @@ from .linear_model import MAIN_RESPONSES, RESPONSE_UNITS, response_key
 
 def plot_psd(result, title: str | None = None):
     """Four-panel log-scale PSD of CGA, PSA, NGDLC, MGDLC from a PEMResult; returns the figure."""
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure  # no pyplot: no global state or backend choice
 
-    fig, axes = plt.subplots(2, 2, figsize=(10, 7), sharex=True)
+    fig = Figure(figsize=(10, 7))
+    axes = fig.subplots(2, 2, sharex=True)
     for ax, name in zip(axes.ravel(), MAIN_RESPONSES):
         key = response_key(name)
         unit = RESPONSE_UNITS[name]
