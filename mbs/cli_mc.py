@@ -13,7 +13,7 @@ from psd_reference.aircraft import MASS_CASES, ParameterError, load_aircraft
 from psd_reference.montecarlo import (DEFAULT_COV, DEFAULT_SAMPLES, DEFAULT_TRUNCATION, GROUPS, ROUGHNESS,
                                       RESPONSES, check_cov, monte_carlo_study)
 
-from .cli_common import UsageError, atomic_output, choice, write_json
+from .cli_common import RunFailure, UsageError, atomic_output, choice, write_json
 
 KMH = 1.0 / 3.6
 #: default samples per case of the nonlinear study (each sample is one Exudyn run)
@@ -61,6 +61,8 @@ def _check(args):
         raise UsageError(f"--samples must be at least 2, got {args.samples}")
     if args.workers < 1:
         raise UsageError(f"--workers must be at least 1, got {args.workers}")
+    if args.seed < 0:
+        raise UsageError(f"--seed must be >= 0, got {args.seed}")
     try:
         check_cov(args.cov, DEFAULT_TRUNCATION)
     except ValueError as exc:
@@ -80,9 +82,13 @@ def _check(args):
     if args.nonlinear and (not math.isfinite(args.duration) or args.duration <= 12.0):
         raise UsageError(f"--duration must exceed the 10 s lead-in by a few seconds, got {args.duration:g}")
     try:
-        return load_aircraft(args.aircraft, args.mass)
+        ac = load_aircraft(args.aircraft, args.mass)
+        if args.nonlinear:
+            from .model import gear_laws
+            gear_laws(ac)  # the nonlinear runs need the file's [nonlinear] strut laws
     except ParameterError as exc:
-        raise UsageError(str(exc)) from None
+        raise UsageError(f"{exc}{' (needed by --nonlinear)' if args.nonlinear else ''}") from None
+    return ac
 
 
 def write_table(path: Path, cases, cov, stderr) -> None:
@@ -150,7 +156,11 @@ def _executor_for(args):
         from distributed import Client
     except ImportError:
         raise UsageError("--scheduler needs dask.distributed (pip install distributed)") from None
-    client = Client(args.scheduler)
+    try:
+        client = Client(args.scheduler)
+    except (OSError, ValueError, TypeError) as exc:  # refused, timed out, or not an address
+        reason = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise UsageError(f"--scheduler: cannot connect to {args.scheduler!r}: {reason}") from None
     return client, client.get_executor()
 
 
@@ -159,19 +169,26 @@ def _run_nonlinear(args, ac) -> int:
 
     run = {**nl.DEFAULT_RUN, "aircraft": args.aircraft, "mass_case": args.mass, "speed_mps": args.speed * KMH,
            "pavement": args.pavement, "duration_s": args.duration}
-    study = nl.NonlinearStudy(samples=args.samples, seed=args.seed, cases=tuple(args.groups or GROUPS),
-                              cov=args.cov, profile=args.profile, run=run)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    samples_path = out / "samples.jsonl"
+    try:
+        study = nl.NonlinearStudy(samples=args.samples, seed=args.seed, cases=tuple(args.groups or GROUPS),
+                                  cov=args.cov, profile=args.profile, run=run)
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
     client, executor = _executor_for(args)
+    out = Path(args.out)
+    samples_path = out / "samples.jsonl"
     t0 = time.perf_counter()
     try:
+        out.mkdir(parents=True, exist_ok=True)
         with _progress_bar(len(study.cases) * study.samples, "mc (nonlinear)") as bar:
             result = nl.run_nonlinear_study(study, nl.exudyn_sample, samples_path, executor=executor,
                                             workers=args.workers, progress=bar.update)
     except nl.StudyMismatch as exc:
         raise UsageError(f"{exc} (or rerun with the same options to resume)") from None
+    except nl.ResultsFileError as exc:
+        raise UsageError(f"{exc}; repair or delete the file") from None
+    except nl.SampleFailure as exc:
+        raise RunFailure(f"{exc}; finished samples are kept in {samples_path}") from None
     except KeyboardInterrupt:
         print(f"taxisim mc: interrupted; finished samples are kept in {samples_path}: "
               "rerun the same command to resume", file=sys.stderr)

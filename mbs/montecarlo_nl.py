@@ -48,6 +48,21 @@ class StudyMismatch(ValueError):
     """The results file belongs to another study (different settings): refusing to mix them."""
 
 
+class ResultsFileError(ValueError):
+    """The results file is damaged (not only a torn last line): the message names the file and the line."""
+
+
+class SampleFailure(RuntimeError):
+    """A sample's run failed (e.g. the solver diverged): names the case and index of the sample."""
+
+    def __init__(self, case: str, index: int, message: str):
+        super().__init__(case, index, message)  # all in args, so that it pickles back from a worker
+        self.case, self.index, self.message = case, int(index), message
+
+    def __str__(self) -> str:
+        return f"sample {self.index} of case {self.case!r}: {self.message}"
+
+
 @dataclass(frozen=True)
 class NonlinearStudy:
     """Definition of a nonlinear Monte Carlo study; everything that fixes its results.
@@ -77,6 +92,8 @@ class NonlinearStudy:
         object.__setattr__(self, "cases", tuple(self.cases))
         if self.samples < 2:
             raise ValueError(f"a Monte Carlo study needs at least 2 samples, got {self.samples}")
+        if not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
+            raise ValueError(f"seed must be an integer >= 0, got {self.seed!r}")
         for c in self.cases:
             if c not in NL_CASES:
                 raise ValueError(f"unknown Monte Carlo case {c!r}; valid: {', '.join(NL_CASES)}")
@@ -159,7 +176,9 @@ def read_results(path, study: NonlinearStudy | None = None, repair: bool = False
 
     Raises
     ------
-    StudyMismatch, ValueError (a damaged line that is not the last, a sample written twice)
+    StudyMismatch
+    ResultsFileError
+        A damaged line that is not the last, a line that is not a sample record, a sample written twice.
     """
     path = Path(path)
     if not path.exists() or path.stat().st_size == 0:
@@ -168,6 +187,7 @@ def read_results(path, study: NonlinearStudy | None = None, repair: bool = False
     lines = data.split(b"\n")
     good_end = 0
     records = {}
+    line_of = {}
     header = None
     for k, raw in enumerate(lines):
         last = k == len(lines) - 1
@@ -183,8 +203,8 @@ def read_results(path, study: NonlinearStudy | None = None, repair: bool = False
                     with open(path, "r+b") as fh:
                         fh.truncate(good_end)
                 break
-            raise ValueError(f"{path}: line {k + 1} is damaged; it is not the last line, so it is not "
-                             "a torn write: refusing to guess") from None
+            raise ResultsFileError(f"{path}: line {k + 1} is damaged; it is not the last line, so it is not "
+                                   "a torn write: refusing to guess") from None
         good_end += len(raw) + 1
         if header is None:
             header = obj.get("header") if isinstance(obj, dict) else None
@@ -194,10 +214,15 @@ def read_results(path, study: NonlinearStudy | None = None, repair: bool = False
                 raise StudyMismatch(f"{path} belongs to another study (different settings); "
                                     "use another output folder or delete the file")
             continue
-        key = (obj["case"], int(obj["index"]))
+        try:
+            key = (str(obj["case"]), int(obj["index"]))
+        except (TypeError, KeyError, ValueError):
+            raise ResultsFileError(f"{path}: line {k + 1} is not a sample record (case, index, ...)") from None
         if key in records:
-            raise ValueError(f"{path}: sample {key} is written twice")
+            raise ResultsFileError(f"{path}: line {k + 1}: sample {key} is written twice (first on line "
+                                   f"{line_of[key]})")
         records[key] = obj
+        line_of[key] = k + 1
     if header is None and repair:
         path.write_bytes(b"")
     return records
@@ -337,6 +362,11 @@ def exudyn_sample(task: dict) -> dict:
     missing keys). The profile is synthesised with ``task["profile_seed"]`` (SPEC section 11 defaults).
     Returns the variance (band rms squared, SPEC section 11) of CGA, PSA, NGDLC, MGDLC, the rms, full rms
     and peaks, lift-off events and the solve time.
+
+    Raises
+    ------
+    SampleFailure
+        If the solver fails (:class:`mbs.simulate.SimulationError`), naming the sample.
     """
     from profiles.psd_models import get_preset
     from psd_reference.aircraft import load_aircraft
@@ -350,7 +380,10 @@ def exudyn_sample(task: dict) -> dict:
     scenario = scenarios.taxi(float(run["speed_mps"]), duration=float(run["duration_s"]),
                               mass_case=run["mass_case"])
     exc = excitation.synthesised(ac, get_preset(run["pavement"]), scenario.distance, seed=task["profile_seed"])
-    result = simulate.run(ac, scenario, exc, mode=run["mode"], laws=laws)
+    try:
+        result = simulate.run(ac, scenario, exc, mode=run["mode"], laws=laws)
+    except simulate.SimulationError as err:
+        raise SampleFailure(task["case"], task["index"], str(err)) from None
     st = simulate.response_statistics(result)
     rms = simulate.summary_block(st, "rms")
     return {"variance": {k: v * v for k, v in rms.items()}, "rms": rms,

@@ -5,6 +5,7 @@ import json
 import pytest
 
 from mbs.cli import main
+from psd_reference.aircraft import DATA_DIR
 from psd_reference.montecarlo import GROUPS, RESPONSES
 
 
@@ -51,6 +52,8 @@ def test_random_roughness_adds_the_roughness_case(tmp_path):
     (("--random-roughness", "--pavement", "iso-c"), "needs a pavement with ranges"),
     (("--random-roughness", "--nonlinear"), "PEM option"),
     (("--cov", -1), "--cov"),
+    (("--seed", -1), "--seed must be >= 0, got -1"),
+    (("--nonlinear", "--seed", -1), "--seed must be >= 0, got -1"),
     (("--cov", 0.5), "--cov: coefficient of variation 0.5 is too large"),
     (("--nonlinear", "--cov", 0.25), "must be < 0.25"),
     (("--nonlinear", "--duration", 5), "lead-in"),
@@ -79,3 +82,73 @@ def test_nonlinear_study_runs_exudyn_and_resumes(tmp_path, capsys):
     capsys.readouterr()
     assert run_cli(*args[:-2], "--seed", 9, "--out", out) == 2
     assert "another study" in capsys.readouterr().err
+
+
+def fake_sample(task):
+    """Stands in for the Exudyn run (in this process: --workers 1): a function of the task only."""
+    f = task["factors"].get("Cn", 1.0)
+    return {"variance": {k: f * (i + 1) for i, k in enumerate(RESPONSES)}}
+
+
+NL_ARGS = ("--nonlinear", "--samples", 2, "--groups", "Cn", "--duration", 12.5)
+
+
+def one_line_error(capsys):
+    """The one stderr line besides the progress bar's ("mc (nonlinear): ...")."""
+    err = [line for line in capsys.readouterr().err.strip().splitlines() if not line.startswith("mc (")]
+    assert len(err) == 1 and err[0].startswith("taxisim: "), err
+    return err[0]
+
+
+def test_nonlinear_needs_the_strut_laws(tmp_path, capsys):
+    text = (DATA_DIR / "b737-800.toml").read_text()
+    (tmp_path / "nolaws.toml").write_text(text.split("\n[nonlinear]")[0] + "\n")
+    out = tmp_path / "x"
+    assert run_cli(*NL_ARGS, "--aircraft", tmp_path / "nolaws.toml", "--out", out) == 2
+    assert "no [nonlinear] gear laws" in one_line_error(capsys)
+    assert not out.exists()
+
+
+def test_nonlinear_damaged_samples_file_exits_2(tmp_path, capsys, monkeypatch):
+    from mbs import montecarlo_nl as nl
+    monkeypatch.setattr(nl, "exudyn_sample", fake_sample)
+    out = tmp_path / "nl"
+    assert run_cli(*NL_ARGS, "--out", out) == 0
+    lines = (out / "samples.jsonl").read_text().splitlines()
+    (out / "samples.jsonl").write_text("\n".join([lines[0], lines[1][:-3], lines[2]]) + "\n")
+    capsys.readouterr()
+    assert run_cli(*NL_ARGS, "--out", out) == 2
+    err = one_line_error(capsys)
+    assert "samples.jsonl: line 2 is damaged" in err and "repair or delete the file" in err
+    (out / "samples.jsonl").write_text("\n".join([lines[0], lines[1], lines[1]]) + "\n")
+    assert run_cli(*NL_ARGS, "--out", out) == 2
+    assert "samples.jsonl: line 3: sample ('Cn', 0) is written twice" in one_line_error(capsys)
+
+
+def test_nonlinear_solver_failure_exits_1_naming_the_sample(tmp_path, capsys, monkeypatch):
+    from mbs import simulate
+
+    def diverge(*args, **kwargs):
+        raise simulate.SimulationError("the solver diverged at t = 3.1 s", 3.1)
+
+    monkeypatch.setattr(simulate, "run", diverge)
+    out = tmp_path / "nl"
+    assert run_cli(*NL_ARGS, "--out", out) == 1
+    err = one_line_error(capsys)
+    assert "run failed: sample 0 of case 'Cn': the solver diverged at t = 3.1 s" in err
+    assert not (out / "mc.json").exists()
+
+
+@pytest.mark.parametrize("address, message", [
+    ("tcp://127.0.0.1:1", "Timed out trying to connect"),  # nothing listens on port 1
+    ("nosuch://host:8786", "unknown address scheme"),
+])
+def test_unreachable_scheduler_exits_2(tmp_path, capsys, address, message):
+    dask = pytest.importorskip("dask")
+    pytest.importorskip("distributed")
+    out = tmp_path / "x"
+    with dask.config.set({"distributed.comm.timeouts.connect": "0.3s"}):
+        assert run_cli(*NL_ARGS, "--scheduler", address, "--out", out) == 2
+    err = one_line_error(capsys)
+    assert f"--scheduler: cannot connect to '{address}'" in err and message in err
+    assert not out.exists()

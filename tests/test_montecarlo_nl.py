@@ -117,11 +117,15 @@ def test_a_file_of_another_study_or_damaged_in_the_middle_is_refused(tmp_path):
     lines = path.read_text().splitlines()
     lines[3] = lines[3][:-5]
     path.write_text("\n".join(lines) + "\n")
-    with pytest.raises(ValueError, match="line 4 is damaged"):
+    with pytest.raises(nl.ResultsFileError, match=r"x\.jsonl: line 4 is damaged"):
         nl.read_results(path, study())
     lines = path.read_text().splitlines()
     path.write_text("\n".join([lines[0], lines[1], lines[1]]) + "\n")
-    with pytest.raises(ValueError, match="written twice"):
+    with pytest.raises(nl.ResultsFileError, match=r"x\.jsonl: line 3: sample \('Ms', 0\) is written twice "
+                                                  r"\(first on line 2\)"):
+        nl.read_results(path, study())
+    path.write_text("\n".join([lines[0], '{"variance": 1}', lines[1]]) + "\n")
+    with pytest.raises(nl.ResultsFileError, match=r"x\.jsonl: line 2 is not a sample record"):
         nl.read_results(path, study())
     (tmp_path / "y.jsonl").write_text('{"case": "Ms"}\n')
     with pytest.raises(nl.StudyMismatch, match="header"):
@@ -167,8 +171,26 @@ def test_study_errors():
         nl.NonlinearStudy(samples=3, cov=0.5)
     with pytest.raises(ValueError, match="must be < 0.1"):
         nl.NonlinearStudy(samples=3, cov=0.2, truncation=10.0)
+    with pytest.raises(ValueError, match="seed must be an integer >= 0, got -1"):
+        nl.NonlinearStudy(samples=3, seed=-1)
     with pytest.raises(ValueError, match="not finished"):
         nl.collect(study(), {})
+
+
+def test_a_solver_failure_names_the_sample_and_survives_pickling(monkeypatch):
+    import pickle
+
+    from mbs import simulate
+
+    def diverge(*args, **kwargs):
+        raise simulate.SimulationError("the state stopped being finite at t = 1.2 s", 1.2)
+
+    monkeypatch.setattr(simulate, "run", diverge)
+    task = nl.NonlinearStudy(samples=2, cases=("Cn",), run={"duration_s": 12.5}).task("Cn", 1)
+    with pytest.raises(nl.SampleFailure, match=r"sample 1 of case 'Cn': the state stopped being finite") as info:
+        nl.exudyn_sample(task)
+    back = pickle.loads(pickle.dumps(info.value))  # as it comes back from a worker process
+    assert (back.case, back.index, str(back)) == ("Cn", 1, str(info.value))
 
 
 def test_dask_executor_gives_the_same_table(tmp_path):
