@@ -27,12 +27,12 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy import signal, stats
 
-from profiles.estimation import welch_dof
+from profiles.estimation import chi2_band
 from psd_reference.aircraft import G, static_loads
 from psd_reference.linear_model import MAIN_RESPONSES, response_key
 
+from .spectra import welch_band_variance, welch_bands
 from .model import GEAR_NAMES, STRUT_LENGTH, build_model, theta_from_exudyn, phi_from_exudyn
 
 #: default output interval [s]
@@ -559,28 +559,20 @@ def response_statistics(result: RunResult, band=PEM_BAND_HZ, segment_s: float = 
     if t.size < 16:
         raise ValueError(f"the run leaves {t.size} samples after the lead-in ({result.stats_start:g} s)")
     fs = 1.0 / result.settings["output_dt_s"]
-    nper = int(min(round(segment_s * fs), t.size))
-    noverlap = nper // 2
-    nseg = 1 + (t.size - nper) // (nper - noverlap)
-    psd, rms, rms_full, peak, mean = {}, {}, {}, {}, {}
-    freq = None
-    for k in names:
-        x = result.series[k][sel]
-        freq, p = signal.welch(x, fs=fs, window="hann", nperseg=nper, noverlap=noverlap, detrend="constant",
-                               scaling="density")
-        psd[k] = p
-        inb = (freq >= band[0] - 1e-12) & (freq <= band[1] + 1e-12)
-        rms[k] = float(np.sqrt(np.trapezoid(p[inb], freq[inb])))
-        rms_full[k] = float(np.std(x))
-        peak[k] = float(np.max(np.abs(x)))
-        mean[k] = float(np.mean(x))
-    dof = welch_dof(nper, nseg, noverlap)  # exact for the overlapped Hann segments
-    alpha = 1.0 - confidence
-    lo = dof / stats.chi2.ppf(1.0 - alpha / 2.0, dof)
-    hi = dof / stats.chi2.ppf(alpha / 2.0, dof)
-    return Statistics(freq=freq, psd=psd, ci_low=float(lo), ci_high=float(hi), dof=float(dof), rms=rms,
+    records = np.stack([result.series[k][sel] for k in names])
+    # a record shorter than the segment is analysed as one segment
+    est = welch_bands(records, fs, min(segment_s, t.size / fs), confidence)
+    band_var = welch_band_variance(est, band)
+    rms = {k: float(np.sqrt(v)) for k, v in zip(names, band_var)}
+    psd = dict(zip(names, est.psd))
+    rms_full = dict(zip(names, map(float, records.std(axis=1))))
+    peak = dict(zip(names, map(float, np.abs(records).max(axis=1))))
+    mean = dict(zip(names, map(float, records.mean(axis=1))))
+    dof = float(est.dof[1])  # interior bins (the 0 and Nyquist bins carry half)
+    lo, hi = chi2_band(1.0, dof, confidence)
+    return Statistics(freq=est.freq, psd=psd, ci_low=float(lo), ci_high=float(hi), dof=dof, rms=rms,
                       rms_full=rms_full, peak=peak, mean=mean, band=(float(band[0]), float(band[1])),
-                      segment_s=nper / fs, window=(float(t[0]), float(t[-1])))
+                      segment_s=est.segment_s, window=(float(t[0]), float(t[-1])))
 
 
 def summary_block(st: Statistics, key: str) -> dict:

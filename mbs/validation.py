@@ -33,7 +33,8 @@ from psd_reference.linear_model import MAIN_RESPONSES, response_key
 from psd_reference.pem import band_variance, pem_response
 from psd_reference.statlin import statistical_linearisation
 
-from .spectra import WelchEstimate, fraction_in_band, smooth_reference, variance_check, welch_bands
+from .spectra import (WelchEstimate, fraction_in_band, smooth_reference, variance_check, welch_band_variance,
+                      welch_bands)
 
 KMH = 1.0 / 3.6
 SYNTH_BAND = (0.01, 10.0)  # cycles/m, SPEC section 11
@@ -129,8 +130,7 @@ def linear_condition(pavement: str, speed_kmh: float, coherence: str, duration: 
                             confidence=CONFIDENCE, segment_s=est.segment_s, n_segments=est.n_segments, fs=fs)
         smooth = smooth_reference(ref.freq, ref.psd[key], one)
         frac = fraction_in_band(one, smooth, COMPARE_BAND_HZ)
-        sel = (est.freq >= VARIANCE_BAND_HZ[0]) & (est.freq <= VARIANCE_BAND_HZ[1])
-        sim_var = float(np.trapezoid(est.psd[i][sel], est.freq[sel]))
+        sim_var = float(welch_band_variance(one, VARIANCE_BAND_HZ))
         chk = variance_check(sim_var, ref.freq, ref.psd[key], record_s, VARIANCE_BAND_HZ, CONFIDENCE)
         out["responses"][k] = {"fraction_in_band": frac, "variance_ratio": chk.ratio,
                                "variance_interval": [chk.lower, chk.upper], "variance_inside": chk.inside,
@@ -157,8 +157,7 @@ def nonlinear_condition(scale: float, speed_kmh: float, duration: float, seeds, 
         strokes.append(_records(res, STROKES)[0])
         liftoffs += int(res.liftoff_total)
     est = ensemble_welch(recs, fs)
-    sel = (est.freq >= VARIANCE_BAND_HZ[0]) & (est.freq <= VARIANCE_BAND_HZ[1])
-    sim_rms = {k: float(np.sqrt(np.trapezoid(est.psd[i][sel], est.freq[sel]))) for i, k in enumerate(MAIN_RESPONSES)}
+    sim_rms = dict(zip(MAIN_RESPONSES, map(float, np.sqrt(welch_band_variance(est, VARIANCE_BAND_HZ)))))
     lin = statistical_linearisation(ac, model, speed, "isotropic", band=VARIANCE_BAND_HZ, spatial_band=SYNTH_BAND)
     pem_rms = {k: float(lin.pem.rms[response_key(k)]) for k in MAIN_RESPONSES}
     allrec = np.concatenate(recs, axis=1)
