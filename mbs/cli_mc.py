@@ -4,7 +4,9 @@ from __future__ import annotations
 import csv
 import math
 import os
+import shutil
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -164,6 +166,35 @@ def _executor_for(args):
     return client, client.get_executor()
 
 
+def _replace_products(out: Path, write) -> None:
+    """Write the products with ``write(folder)`` into a temporary folder in ``out``, then swap them in.
+
+    All or nothing: if writing or moving fails, the temporary folder is removed and the previous products
+    are put back. ``out`` itself is not replaced (unlike :func:`atomic_output`): it holds samples.jsonl,
+    the resume state, which is written in place as the samples finish.
+    """
+    tmp = Path(tempfile.mkdtemp(prefix=".products-", dir=out))
+    old = tmp / ".old"
+    moved = []
+    try:
+        write(tmp)
+        names = sorted(f.name for f in tmp.iterdir() if f.is_file())
+        old.mkdir()
+        for name in names:
+            if (out / name).exists():
+                os.replace(out / name, old / name)
+            os.replace(tmp / name, out / name)
+            moved.append(name)
+    except BaseException:
+        for name in moved:  # undo: the new file out, the old one (if any) back
+            os.remove(out / name)
+        for f in old.iterdir() if old.exists() else ():
+            os.replace(f, out / f.name)
+        shutil.rmtree(tmp, ignore_errors=True)  # reached only once every old product is back
+        raise
+    shutil.rmtree(tmp, ignore_errors=True)
+
+
 def _run_nonlinear(args, ac) -> int:
     from . import montecarlo_nl as nl
 
@@ -200,15 +231,10 @@ def _run_nonlinear(args, ac) -> int:
     summary = {**result.summary(), "speed_kmh": args.speed, "aircraft": ac.name, "mass_case": args.mass,
                "groups": list(result.cases), "responses": list(RESPONSES), "samples_file": samples_path.name,
                "elapsed_s": round(elapsed, 3)}
-    # the folder keeps samples.jsonl (the resume state), so the products are replaced one by one
-    tmp = out / f".products-{os.getpid()}"
-    tmp.mkdir(exist_ok=True)
-    _write_products(tmp, summary, result.cases, result.cov, result.cov_stderr,
-                    f"nonlinear Monte Carlo, N = {args.samples}, CoV {args.cov:g}, {args.speed:g} km/h, "
-                    f"{args.pavement}, {args.duration:g} s runs")
-    for f in tmp.iterdir():
-        os.replace(f, out / f.name)
-    tmp.rmdir()
+    title = (f"nonlinear Monte Carlo, N = {args.samples}, CoV {args.cov:g}, {args.speed:g} km/h, "
+             f"{args.pavement}, {args.duration:g} s runs")
+    _replace_products(out, lambda tmp: _write_products(tmp, summary, result.cases, result.cov,
+                                                       result.cov_stderr, title))
     print(f"taxisim mc --nonlinear: {args.samples} samples x {len(result.cases)} cases in {elapsed:.1f} s "
           f"-> {args.out}")
     _print_table(result.cases, result.cov)

@@ -152,3 +152,42 @@ def test_unreachable_scheduler_exits_2(tmp_path, capsys, address, message):
     err = one_line_error(capsys)
     assert f"--scheduler: cannot connect to '{address}'" in err and message in err
     assert not out.exists()
+
+
+def _products(out):
+    return {f.name: f.read_bytes() for f in out.iterdir() if f.is_file()}
+
+
+def test_nonlinear_products_are_replaced_all_or_nothing(tmp_path, monkeypatch):
+    import os
+
+    from mbs import cli_mc
+    from mbs import montecarlo_nl as nl
+    monkeypatch.setattr(nl, "exudyn_sample", fake_sample)
+    out = tmp_path / "nl"
+    assert run_cli(*NL_ARGS, "--out", out) == 0
+    before = _products(out)
+    assert {"mc.csv", "mc.json", "mc_cov.png", "samples.jsonl"} <= set(before)
+
+    def write_then_fail(folder, *args):
+        (folder / "mc.csv").write_text("partial")
+        raise OSError("disk full")
+
+    with monkeypatch.context() as m:
+        m.setattr(cli_mc, "_write_products", write_then_fail)
+        with pytest.raises(OSError, match="disk full"):
+            run_cli(*NL_ARGS, "--out", out)
+    assert _products(out) == before and sorted(p.name for p in out.iterdir()) == sorted(before)
+
+    real_replace = os.replace
+
+    def fail_on_json(src, dst):  # the second of three products fails to move in
+        if os.path.basename(src) == "mc.json" and os.path.basename(os.path.dirname(src)).startswith(".products-"):
+            raise OSError("cannot move")
+        real_replace(src, dst)
+
+    with monkeypatch.context() as m:
+        m.setattr(os, "replace", fail_on_json)
+        with pytest.raises(OSError, match="cannot move"):
+            run_cli(*NL_ARGS, "--out", out)
+    assert _products(out) == before and sorted(p.name for p in out.iterdir()) == sorted(before)
