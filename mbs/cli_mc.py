@@ -30,8 +30,9 @@ def register(sub):
     p.add_argument("--samples", type=int, default=None,
                    help=f"samples per group (default {DEFAULT_SAMPLES}; {NONLINEAR_SAMPLES} with --nonlinear)")
     p.add_argument("--seed", type=int, default=0, help="seed of every draw (default 0)")
-    p.add_argument("--cov", type=float, default=DEFAULT_COV, help="coefficient of variation (default 0.05; below 0.25, so that every "
-                        "factor 1 + cov z, |z| <= 4, is positive)")
+    p.add_argument("--cov", type=float, default=DEFAULT_COV,
+                   help="coefficient of variation (default 0.05; below 0.25, so that every factor "
+                        "1 + cov z, |z| <= 4, is positive)")
     p.add_argument("--nonlinear", action="store_true",
                    help="run the nonlinear Exudyn model per sample instead of the PEM (resumable)")
     p.add_argument("--workers", type=int, default=1, help="worker processes (default 1)")
