@@ -14,6 +14,7 @@ from psd_reference.nonstationary import SCENARIOS, evolutionary_psd
 from psd_reference.pem import frequency_grid
 
 from .cli_common import RunFailure, UsageError, atomic_output, choice, write_csv, write_json
+from .nonstationary_sim import DEFAULT_ENGINE, ENGINES, default_windows
 
 MODES = ("linear", "nonlinear")
 
@@ -39,8 +40,9 @@ def register(sub):
                    help="frequency band [Hz] (default 0.1 30)")
     p.add_argument("--df", type=float, default=0.01, help="frequency step [Hz] (default 0.01)")
     p.add_argument("--mode", default="linear", help="ensemble model mode: linear (default) or nonlinear")
-    p.add_argument("--engine", default="exudyn",
-                   help="ensemble engine: exudyn (default) or reference (exact linear integrator, linear only)")
+    p.add_argument("--engine", default=DEFAULT_ENGINE,
+                   help=f"ensemble engine: {DEFAULT_ENGINE} (default) or reference (exact linear integrator, "
+                        "linear only)")
     p.add_argument("--seed", type=int, default=1, help="first profile seed; runs use seed, seed+1, ... (default 1)")
     p.add_argument("--window", type=float, default=None,
                    help="window length of the ensemble statistics [m] (default 50 takeoff, 25 landing)")
@@ -52,7 +54,7 @@ def _validate(args):
     choice(args.pavement, preset_names(), "pavement preset")
     choice(args.coherence, COHERENCE_KINDS, "coherence model")
     choice(args.mode, MODES, "mode")
-    choice(args.engine, ("exudyn", "reference"), "engine")
+    choice(args.engine, ENGINES, "engine")
     if args.ensemble < 0:
         raise UsageError(f"--ensemble must be >= 0, got {args.ensemble}")
     if args.engine == "reference" and args.mode != "linear":
@@ -61,6 +63,11 @@ def _validate(args):
         raise UsageError(f"--ds must be positive [m], got {args.ds:g}")
     if args.window is not None and not (math.isfinite(args.window) and args.window > 0):
         raise UsageError(f"--window must be positive [m], got {args.window:g}")
+    if args.ensemble:
+        try:
+            default_windows(SCENARIOS[args.scenario], args.window)
+        except ValueError as exc:
+            raise UsageError(f"--window: {exc}") from None
     try:
         frequency_grid(args.band, args.df)
     except ValueError as exc:

@@ -40,6 +40,8 @@ from psd_reference.nonstationary import (RunwayRun, WindowPrediction, evolutiona
 from psd_reference.pem import DEFAULT_BAND_HZ
 
 ENGINES = ("exudyn", "reference")
+#: engine of an ensemble when none is named (the library and ``taxisim nonstationary`` agree)
+DEFAULT_ENGINE = "exudyn"
 ENSEMBLE_RESPONSES = ("CGA", "PSA", "NGDLC", "MGDLC")
 #: synthesis band of the profiles (SPEC section 11) [cycles/m]
 PROFILE_BAND = (0.01, 10.0)
@@ -342,7 +344,7 @@ def make_excitation(ac: Aircraft, roughness, run: RunwayRun, seed: int, amplitud
                        amplitudes=amplitudes)
 
 
-def run_ensemble(ac: Aircraft, roughness, run: RunwayRun, seeds, engine: str = "reference",
+def run_ensemble(ac: Aircraft, roughness, run: RunwayRun, seeds, engine: str = DEFAULT_ENGINE,
                  mode: str = "linear", window_m: float | None = None, band=DEFAULT_BAND_HZ,
                  coherence: str = "isotropic", amplitudes: str = "gaussian", fs: float | None = None,
                  confidence: float = 0.95, progress=None, pred_ds: float = 2.0,
@@ -353,8 +355,12 @@ def run_ensemble(ac: Aircraft, roughness, run: RunwayRun, seeds, engine: str = "
     ----------
     ac : Aircraft at the run's mass case; roughness : PSD model; run : RunwayRun
     seeds : iterable of int, one profile per run
-    engine : {"reference", "exudyn"}; mode : {"linear", "nonlinear"} (nonlinear needs exudyn)
-    window_m : window length [m] (default 50 m takeoff, 25 m landing)
+    engine : {"exudyn", "reference"}
+        DEFAULT_ENGINE ("exudyn", as ``taxisim nonstationary``): the multibody model being checked;
+        "reference" is the exact linear integrator (linear mode only).
+    mode : {"linear", "nonlinear"} (nonlinear needs exudyn)
+    window_m : window length [m] (default 50 m takeoff, 25 m landing); a window longer than the
+        analysed run is a ValueError
     band : PEM band [Hz]; coherence, amplitudes : profile synthesis
     fs : sampling rate [Hz] (engine default when None)
     progress : callable(iterable) -> iterable (e.g. tqdm), optional

@@ -555,11 +555,21 @@ def variance_confidence_interval(estimate, dof, confidence: float = 0.95):
 
 
 def window_edges(start_m: float, stop_m: float, length_m: float, step_m: float | None = None) -> np.ndarray:
-    """Windows [s0, s0 + length) from start to stop every step (default: contiguous), shape (nwin, 2)."""
+    """Windows [s0, s0 + length) from start to stop every step (default: contiguous), shape (nwin, 2).
+
+    Raises
+    ------
+    ValueError
+        For length <= 0, step <= 0, stop <= start, or a window longer than stop - start (no window fits).
+    """
     step = length_m if step_m is None else step_m
     if not (length_m > 0 and step > 0 and stop_m > start_m):
         raise ValueError("windows need length > 0, step > 0 and stop > start")
-    s0 = start_m + step * np.arange(int(math.floor((stop_m - start_m - length_m) / step + 1e-9)) + 1)
+    nwin = int(math.floor((stop_m - start_m - length_m) / step + 1e-9)) + 1
+    if nwin < 1:
+        raise ValueError(f"window of {length_m:g} m is longer than the run's {stop_m - start_m:g} m "
+                         f"(from {start_m:g} to {stop_m:g} m): no window fits")
+    s0 = start_m + step * np.arange(nwin)
     return np.column_stack([s0, s0 + length_m])
 
 

@@ -69,6 +69,7 @@ def test_landing_with_reference_ensemble(tmp_path, capsys):
     (["--engine", "reference", "--mode", "nonlinear", "--ensemble", "1"], "linear only"),
     (["--ds", "0"], "--ds must be positive"),
     (["--window", "-5"], "--window must be positive"),
+    (["--ensemble", "1", "--window", "5000"], "--window: window of 5000 m is longer than the run's 2490 m"),
     (["--band", "30", "0.1"], "fmin < fmax"),
     (["--aircraft", "a380"], "unknown aircraft 'a380'"),
 ])

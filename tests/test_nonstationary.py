@@ -144,6 +144,9 @@ def test_window_prediction_stationary_closed_form():
     evo = evolutionary_psd(load_aircraft(), road, run, ds=10.0)
     edges = window_edges(0.0, 400.0, 100.0)
     assert edges.tolist() == [[0, 100], [100, 200], [200, 300], [300, 400]]
+    assert window_edges(0.0, 400.0, 400.0).tolist() == [[0, 400]]
+    with pytest.raises(ValueError, match=r"window of 500 m is longer than the run's 400 m \(from 0 to 400 m\)"):
+        window_edges(0.0, 400.0, 500.0)
     pred = window_prediction(evo, edges)
     long = window_prediction(evo, edges, finite_window=False)
     np.testing.assert_allclose(pred.duration_s, 5.0)

@@ -155,6 +155,16 @@ def test_run_ensemble_errors():
         run_ensemble(ac, ROAD, LANDING, [1], engine="reference", mode="nonlinear")
     with pytest.raises(ValueError, match="at least one seed"):
         run_ensemble(ac, ROAD, LANDING, [], engine="reference")
+    with pytest.raises(ValueError, match=r"window of 5000 m is longer than the run's 98\d(\.\d+)? m"):
+        run_ensemble(ac, ROAD, LANDING, [1], engine="reference", window_m=5000.0)
+
+
+def test_library_and_cli_default_engine_agree():
+    import inspect
+
+    from mbs.cli import build_parser
+    default = inspect.signature(run_ensemble).parameters["engine"].default
+    assert default == build_parser().parse_args(["nonstationary"]).engine == "exudyn"
 
 
 def test_exudyn_linear_landing_equals_the_reference_integrator():
