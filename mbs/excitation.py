@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.interpolate import CubicSpline
 
-from profiles.profile_io import Profile
+from profiles.profile_io import Profile, ProfileLengthError
 from profiles.synthesis import DEFAULT_BAND, DEFAULT_DX, DEFAULT_TAPER, cosine_taper, synthesize
 
 #: extra profile beyond the front wheel at the end of a run [m] (room for the last interpolation piece)
@@ -34,6 +34,12 @@ class ProfileTooShortError(ValueError):
 def required_length(ac, distance: float) -> float:
     """Profile length a run of CG travel ``distance`` [m] needs: distance + wheelbase (d + e)."""
     return float(distance) + ac.d + ac.e
+
+
+def _too_short(distance: float, wheelbase: float, have: float):
+    raise ProfileTooShortError(
+        f"profile is too short: the run needs {distance + wheelbase:.2f} m of profile (CG travel {distance:.2f} m "
+        f"+ wheelbase {wheelbase:.2f} m), the profile gives {have:.2f} m")
 
 
 @dataclass(frozen=True)
@@ -76,12 +82,8 @@ class WheelExcitation:
 
     def check_distance(self, distance: float) -> None:
         """Raise :class:`ProfileTooShortError` if the profile cannot carry a run of CG travel ``distance``."""
-        need = float(distance) + max(self.wheel_x) - min(self.wheel_x)
-        have = self.profile.length
         if distance > self.available_distance + 1e-9:
-            raise ProfileTooShortError(
-                f"profile is too short: the run needs {need:.2f} m of profile (CG travel {distance:.2f} m + "
-                f"wheelbase {max(self.wheel_x) - min(self.wheel_x):.2f} m), the profile gives {have:.2f} m")
+            _too_short(distance, max(self.wheel_x) - min(self.wheel_x), self.profile.length)
 
     def wheel_positions(self, s) -> np.ndarray:
         """Profile stations of the three wheels at CG positions s, shape (len(s), 3) [m]."""
@@ -164,19 +166,22 @@ def measured(ac, profile: Profile, distance: float, highpass_wavelength: float |
              taper_length: float = DEFAULT_TAPER, contact_length: float | None = None) -> WheelExcitation:
     """Replay a measured profile: one track for all wheels (with the wheelbase lag), or one per wheel.
 
-    Before use every track is detrended (least-squares line), optionally high-passed (zero-phase
-    Butterworth, 4th order, at ``highpass_wavelength`` [m]) and tapered in over ``taper_length`` (or,
-    without a taper, shifted to start at 0), so that the run starts at static equilibrium. A profile of 3 tracks is
-    taken as (nose/centre, right, left); any other number of tracks other than 1 is an error.
+    Before use every track is detrended (least-squares line, :func:`profiles.preprocess.detrend`),
+    optionally high-passed (:func:`profiles.preprocess.highpass`: zero-phase Butterworth, 4th order, at
+    ``highpass_wavelength`` [m]) and tapered in over ``taper_length`` (or, without a taper, shifted to start
+    at 0), so that the run starts at static equilibrium. A profile of 3 tracks is taken as (nose/centre,
+    right, left); any other number of tracks other than 1 is an error.
 
     Raises
     ------
     ProfileTooShortError
         With the length required and given.
+    profiles.profile_io.ProfileLengthError
+        If the profile is too short for the high-pass (fewer than 3 cutoff wavelengths).
     ValueError
         For a track count other than 1 or 3.
     """
-    from scipy import signal
+    from profiles.preprocess import detrend, highpass
 
     ntr = profile.ntracks
     if ntr == 1:
@@ -186,22 +191,23 @@ def measured(ac, profile: Profile, distance: float, highpass_wavelength: float |
     else:
         raise ValueError(f"a replayed profile needs 1 track (used by every wheel) or 3 (nose, right, left), "
                          f"got {ntr}")
-    exc_probe = WheelExcitation(profile=profile, wheel_tracks=wheel_tracks, wheel_x=tuple(ac.wheel_x),
-                                x_start=float(profile.x[0]) + ac.e)
-    exc_probe.check_distance(distance)
-    tracks = signal.detrend(np.asarray(profile.tracks), axis=1, type="linear")
-    steps = [{"step": "detrend", "type": "linear"}]
+    if required_length(ac, distance) > profile.length + 1e-9:
+        _too_short(float(distance), ac.d + ac.e, profile.length)
+    done = len(profile.provenance.get("processing", []))
+    prof = detrend(profile)
     if highpass_wavelength:
-        sos = signal.butter(4, 1.0 / highpass_wavelength, btype="highpass", fs=1.0 / profile.dx, output="sos")
-        tracks = signal.sosfiltfilt(sos, tracks, axis=1)
-        steps.append({"step": "highpass", "cutoff_wavelength_m": highpass_wavelength, "order": 4})
+        try:
+            prof = highpass(prof, highpass_wavelength, order=4)
+        except ProfileLengthError as err:
+            raise ProfileLengthError(f"replayed {err}: use a shorter high-pass wavelength, or none") from None
     if taper_length > 0:
-        tracks = tracks * cosine_taper(profile.x, taper_length)
-        steps.append({"step": "taper", "length_m": taper_length})
+        tracks = np.asarray(prof.tracks) * cosine_taper(profile.x, taper_length)
+        last = {"step": "taper", "length_m": taper_length}
     else:
-        tracks = tracks - tracks[:, :1]  # start on the level of the first station
-        steps.append({"step": "offset", "to": "first station"})
-    prof = profile.replace(tracks=tracks, provenance_step={"step": "replay preprocessing", "steps": steps})
+        tracks = prof.tracks - prof.tracks[:, :1]  # start on the level of the first station
+        last = {"step": "offset", "to": "first station"}
+    prof = prof.replace(tracks=tracks, provenance_step=last)
+    steps = prof.provenance["processing"][done:]
     prov = {**profile.provenance, "file": profile.provenance.get("source"), "source": "measured",
             "preprocessing": steps}
     return _finish(ac, prof, wheel_tracks, prov, contact_length)

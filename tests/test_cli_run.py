@@ -81,6 +81,17 @@ def test_profile_shorter_than_the_run_is_exit_2_with_both_lengths(tmp_path, caps
     assert not out.exists()
 
 
+def test_profile_too_short_for_the_high_pass_is_exit_2(tmp_path, capsys):
+    short = tmp_path / "short.txt"
+    short.write_text("\n".join(MEASURED.read_text().splitlines()[:1000]) + "\n")  # 249.75 m
+    out = tmp_path / "hp"
+    assert main(["run", "--profile", str(short), "--speed", "15", "--duration", "14", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1
+    assert "replayed profile is 249.75 m long; a high-pass at 100 m needs at least 300 m" in err
+    assert not out.exists()
+
+
 @pytest.mark.parametrize("argv, message", [
     (["--scenario", "cruise"], "unknown scenario 'cruise'"),
     (["--speed", "-5"], "--speed must be a positive number"),

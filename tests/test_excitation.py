@@ -6,7 +6,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from profiles.profile_io import Profile, read_profile
+from profiles import preprocess
+from profiles.profile_io import Profile, ProfileLengthError, read_profile
 from profiles.psd_models import get_preset
 from psd_reference.aircraft import load_aircraft
 from mbs import excitation
@@ -99,6 +100,25 @@ def test_measured_replay_is_detrended_tapered_and_starts_at_rest(ac):
     assert np.std(tracks) < 0.05  # a road's roughness, not its 583 m altitude
     assert exc.provenance["source"] == "measured"
     assert [st["step"] for st in exc.provenance["preprocessing"]] == ["detrend", "highpass", "taper"]
+
+
+def test_replay_too_short_for_the_high_pass_is_a_clear_error(ac):
+    prof = read_profile(MEASURED)
+    short = prof.replace(tracks=prof.tracks[:, :1000], x=prof.x[:1000])  # 249.75 m
+    with pytest.raises(ProfileLengthError, match=r"replayed profile is 249\.75 m long; a high-pass at 100 m needs "
+                                                 r"at least 300 m \(3 wavelengths\): use a shorter high-pass"):
+        excitation.measured(ac, short, distance=100.0, highpass_wavelength=100.0)
+    exc = excitation.measured(ac, short, distance=100.0, highpass_wavelength=80.0)  # 3 x 80 m fit
+    assert [st["step"] for st in exc.provenance["preprocessing"]] == ["detrend", "highpass", "taper"]
+    with pytest.raises(excitation.ProfileTooShortError, match=r"needs 264\.60 m .* gives 249\.75 m"):
+        excitation.measured(ac, short, distance=249.0, highpass_wavelength=100.0)  # the length comes first
+
+
+def test_measured_replay_equals_the_preprocess_steps(ac):
+    prof = read_profile(MEASURED)
+    exc = excitation.measured(ac, prof, distance=400.0, highpass_wavelength=100.0, taper_length=0.0)
+    ref = preprocess.highpass(preprocess.detrend(prof), 100.0).tracks
+    np.testing.assert_array_equal(exc.profile.tracks, ref - ref[:, :1])
 
 
 def test_replay_with_two_tracks_is_an_error(ac):
