@@ -17,24 +17,22 @@ from pathlib import Path
 
 import numpy as np
 
-RHO_AIR = 1.225  # [kg/m^3]
-WING_AREA = 124.6  # [m^2]
-CL_TAKEOFF = 0.4
-CL_LANDING = 0.1
+# SPEC section 9 has one definition, psd_reference.nonstationary's (its TAKEOFF and LANDING runs and the
+# lift model); the names below are views of it for the time-domain scenarios
+from psd_reference.nonstationary import LANDING, TAKEOFF, WING_AREA_M2, lift_force
+
+WING_AREA = WING_AREA_M2  # [m^2]
+CL_TAKEOFF = TAKEOFF.lift_coefficient
+CL_LANDING = LANDING.lift_coefficient
 CL_TAXI = 0.0
-TAKEOFF_ACCEL = 1.04  # [m/s^2]
-TAKEOFF_DISTANCE = 2500.0  # [m]
-LANDING_SPEED = 220.0 / 3.6  # [m/s]
-LANDING_DECEL = 1.86  # [m/s^2]
-#: a landing run ends when the speed has fallen to this [m/s] (the PSD of a standing aircraft is empty)
+TAKEOFF_ACCEL = TAKEOFF.accel_mps2  # [m/s^2]
+TAKEOFF_DISTANCE = TAKEOFF.length_m  # [m]
+LANDING_SPEED = LANDING.v0_mps  # [m/s]
+LANDING_DECEL = -LANDING.accel_mps2  # [m/s^2]
+#: a landing run ends when the speed has fallen to this [m/s] (the PSD of a standing aircraft is empty);
+#: a choice of the time-domain runs, which cannot run to rest (the frozen maps stop earlier, by epsilon)
 LANDING_END_SPEED = 1.0
 SCENARIOS = ("taxi", "takeoff", "landing", "speed-file")
-
-
-def lift_force(speed, cl: float):
-    """Lift at the CG [N] at ground speed ``speed`` [m/s] (SPEC section 9, still air)."""
-    v = np.asarray(speed, dtype=float)
-    return 0.5 * RHO_AIR * WING_AREA * cl * v * v
 
 
 @dataclass(frozen=True)

@@ -57,6 +57,12 @@ DEFAULT_DS_M = 10.0
 
 
 # --------------------------------------------------------------------------- scenarios (SPEC section 9)
+def lift_force(speed, cl: float):
+    """Lift at the CG ``0.5 rho_air S_w CL v^2`` [N] at ground speed ``speed`` [m/s] (SPEC section 9, still
+    air, ASSUMED model)."""
+    v = np.asarray(speed, dtype=float)
+    return 0.5 * RHO_AIR * WING_AREA_M2 * cl * v * v
+
 
 @dataclass(frozen=True)
 class RunwayRun:
@@ -129,8 +135,8 @@ class RunwayRun:
         return np.maximum(self.v0_mps + self.accel_mps2 * t, 0.0)
 
     def lift(self, s):
-        """Lift at the CG ``0.5 rho_air S_w CL v(s)^2`` [N] (SPEC section 9, ASSUMED model)."""
-        return 0.5 * RHO_AIR * WING_AREA_M2 * self.lift_coefficient * self.speed(s) ** 2
+        """Lift at the CG ``0.5 rho_air S_w CL v(s)^2`` [N] (:func:`lift_force`)."""
+        return lift_force(self.speed(s), self.lift_coefficient)
 
     def as_dict(self) -> dict:
         return {"name": self.name, "v0_mps": self.v0_mps, "accel_mps2": self.accel_mps2,

@@ -272,6 +272,18 @@ def test_takeoff_and_landing_kinematics_follow_spec_9():
     assert ld.lift(np.array([0.0]))[0] == pytest.approx(0.5 * 1.225 * 124.6 * 0.1 * (220 / 3.6) ** 2)
 
 
+@pytest.mark.parametrize("name", ["takeoff", "landing"])
+def test_time_domain_scenarios_are_the_frozen_speed_runs(name):
+    """mbs.scenarios and psd_reference.nonstationary describe the same takeoff and landing (one definition)."""
+    from psd_reference.nonstationary import SCENARIOS
+    run, sc = SCENARIOS[name], getattr(scenarios, name)()
+    assert (sc.v0, sc.accel, sc.cl, sc.mass_case) == (run.v0_mps, run.accel_mps2, run.lift_coefficient,
+                                                      run.mass_case)
+    s, v, _ = sc.kinematics(np.linspace(0.0, sc.duration, 9))
+    np.testing.assert_allclose(run.speed(s), v, rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(sc.lift(np.linspace(0.0, sc.duration, 9)), run.lift(s), rtol=1e-9)
+
+
 def test_speed_history_is_integrated_exactly(tmp_path):
     path = tmp_path / "v.csv"
     path.write_text("t_s,v_mps\n0,10\n4,30\n10,30\n")
