@@ -9,6 +9,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.special import gamma, kve
 
+from .psd_models import envelope_factor
+
 COHERENCE_KINDS = ("isotropic", "full", "independent")
 
 
@@ -70,6 +72,20 @@ def track_csd(model, n, y_offsets, kind: str = "isotropic"):
     return out
 
 
+def input_weight(n, n_band=None, contact_length: float | None = None) -> np.ndarray:
+    """Factor on Gd(n) of what reaches the tyres: 1 inside the spatial band ``n_band`` [cycles/m] (0
+    outside; a synthesised profile holds no other content), times ``sinc(n Lc)^2`` for tyre enveloping
+    over a contact length Lc [m] (SPEC section 11). The PEM and the evolutionary PSD both use it, so they
+    stay comparable with the time-domain runs."""
+    n = np.asarray(n, dtype=float)
+    weight = np.ones_like(n)
+    if n_band is not None:
+        weight = np.where((n >= n_band[0]) & (n <= n_band[1]), 1.0, 0.0)
+    if contact_length:
+        weight = weight * envelope_factor(n, contact_length)
+    return weight
+
+
 def wheel_input_csd(model, freq, speed: float, y_offsets, x_positions, kind: str = "isotropic",
                     n_band=None, contact_length: float | None = None):
     """Wheel-input cross-spectral matrix ``S_jk(f)`` [m^2/Hz], one-sided, frequency-first (SPEC section 6).
@@ -104,9 +120,4 @@ def wheel_input_csd(model, freq, speed: float, y_offsets, x_positions, kind: str
     dx = x[:, None] - x[None, :]
     lags, index = np.unique(np.round(dx, 12), return_inverse=True)
     phase = np.exp(2j * np.pi * n[:, None] * lags[None, :])[:, index.reshape(dx.shape)]
-    weight = np.ones_like(n)
-    if n_band is not None:
-        weight = np.where((n >= n_band[0]) & (n <= n_band[1]), 1.0, 0.0)
-    if contact_length:
-        weight = weight * np.sinc(n * contact_length) ** 2
-    return spatial * phase * (weight / speed)[:, None, None]
+    return spatial * phase * (input_weight(n, n_band, contact_length) / speed)[:, None, None]

@@ -39,7 +39,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from profiles.coherence import check_coherence_kind, coherence
+from profiles.coherence import check_coherence_kind, coherence, input_weight
 
 from .aircraft import Aircraft, load_aircraft, static_loads
 from .batch import trapezoid_weights
@@ -409,13 +409,7 @@ def evolutionary_psd(ac: Aircraft, roughness, run: RunwayRun, positions=None, ds
 
     fw = frozen_weights(ac, freq, responses)
     n = freq[None, :] / v[:, None]  # (npos, nfreq) spatial frequency seen at each position
-    gd = np.asarray(roughness.gd(n), dtype=float)
-    scale = 1.0 / v[:, None]
-    if spatial_band is not None:
-        gd = gd * ((n >= spatial_band[0]) & (n <= spatial_band[1]))
-    if contact_length:
-        gd = gd * np.sinc(n * contact_length) ** 2
-    gd *= scale
+    gd = np.asarray(roughness.gd(n), dtype=float) * input_weight(n, spatial_band, contact_length) / v[:, None]
 
     # rho of each distinct separation and cos/sin of each distinct lag, once on the (s, f) grid
     seps = sorted({k[0] for k in fw.keys if k[0] != 0.0})
