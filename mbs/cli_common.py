@@ -15,9 +15,6 @@ class UsageError(Exception):
     """Bad input from the user: the CLI prints the message on one line and exits with status 2."""
 
 
-KMH = 1.0 / 3.6  # km/h -> m/s (km/h only at the CLI edge)
-
-
 class RunFailure(Exception):
     """A run that started but could not finish (solver failure): exit status 1."""
 

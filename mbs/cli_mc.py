@@ -11,13 +11,12 @@ import time
 from pathlib import Path
 
 from profiles.psd_models import DEFAULT_PRESET, PRESET_RANGES, preset_names
-from psd_reference.aircraft import MASS_CASES, ParameterError, load_aircraft
+from psd_reference.aircraft import KMH, MASS_CASES, ParameterError, load_aircraft
 from psd_reference.montecarlo import (DEFAULT_COV, DEFAULT_SAMPLES, DEFAULT_TRUNCATION, GROUPS, ROUGHNESS,
                                       RESPONSES, check_cov, monte_carlo_study)
 
 from .cli_common import RunFailure, UsageError, atomic_output, choice, write_json
 
-KMH = 1.0 / 3.6
 #: default samples per case of the nonlinear study (each sample is one Exudyn run)
 NONLINEAR_SAMPLES = 20
 

@@ -6,11 +6,11 @@ from pathlib import Path
 
 from profiles.coherence import COHERENCE_KINDS
 from profiles.psd_models import DEFAULT_PRESET, get_preset, preset_names
-from psd_reference.aircraft import MASS_CASES, ParameterError, load_aircraft, resolve_aircraft_path
+from psd_reference.aircraft import KMH, MASS_CASES, ParameterError, load_aircraft, resolve_aircraft_path
 from psd_reference.linear_model import MAIN_RESPONSES, RESPONSE_UNITS, RESPONSES
 from psd_reference.pem import frequency_grid, pem_response
 
-from .cli_common import (KMH, UsageError, atomic_file, atomic_output, choice, load_aircraft_arg, write_csv,
+from .cli_common import (UsageError, atomic_file, atomic_output, choice, load_aircraft_arg, write_csv,
                          write_json)
 
 

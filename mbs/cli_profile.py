@@ -204,13 +204,12 @@ def run_fit(args) -> int:
         psd = welch_psd(prof, seg, args.confidence)
         fit_alpha = {"auto": None, "yes": True, "no": False}[args.fit_alpha]
         fit = fit_psd(psd, args.model, band=band, fraction=args.fraction, track=args.track, fit_alpha=fit_alpha)
-        bands = band_average(psd, args.fraction, band)
     from profiles.plots import plot_fit
     with atomic_output(args.out) as tmp:
         write_json(tmp / "fit.json", {**fit.as_dict(), "source": str(args.file), "segment_m": psd.segment_length,
                                       "n_segments": psd.n_segments, "processing": prof.provenance.get("processing", []),
                                       "r2_space": "log10 Gd over band means"})
-        fig = plot_fit(psd, fit, bands)
+        fig = plot_fit(psd, fit, fit.bands)
         fig.savefig(tmp / "fit.png", dpi=120)
     params = ", ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in fit.params.items())
     print(f"{args.out}: {fit.model} fit over {band[0]:g}-{band[1]:g} cycles/m: {params}; R^2 = {fit.r2:.4f} "

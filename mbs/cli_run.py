@@ -8,10 +8,10 @@ from pathlib import Path
 from profiles.coherence import COHERENCE_KINDS
 from profiles.psd_models import DEFAULT_PRESET, get_preset, preset_names
 from profiles.synthesis import DEFAULT_BAND
-from psd_reference.aircraft import ParameterError, static_loads, static_strut_loads
+from psd_reference.aircraft import KMH, ParameterError, static_loads, static_strut_loads
 from psd_reference.linear_model import MAIN_RESPONSES, RESPONSE_UNITS
 
-from .cli_common import (KMH, RunFailure, UsageError, atomic_output, choice, load_aircraft_arg, write_csv,
+from .cli_common import (RunFailure, UsageError, atomic_output, choice, load_aircraft_arg, write_csv,
                          write_json)
 SCENARIO_CHOICES = ("taxi", "takeoff", "landing")
 

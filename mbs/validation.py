@@ -28,7 +28,7 @@ from scipy import stats
 
 from profiles.estimation import chi2_band
 from profiles.psd_models import ScaledPSD, get_preset
-from psd_reference.aircraft import load_aircraft
+from psd_reference.aircraft import KMH, load_aircraft
 from psd_reference.linear_model import MAIN_RESPONSES, response_key
 from psd_reference.pem import band_variance, pem_response
 from psd_reference.statlin import statistical_linearisation
@@ -36,7 +36,6 @@ from psd_reference.statlin import statistical_linearisation
 from .spectra import (WelchEstimate, fraction_in_band, smooth_reference, variance_check, welch_band_variance,
                       welch_bands)
 
-KMH = 1.0 / 3.6
 SYNTH_BAND = (0.01, 10.0)  # cycles/m, SPEC section 11
 COMPARE_BAND_HZ = (0.2, 20.0)  # Welch bins compared with the PEM (issue 5)
 VARIANCE_BAND_HZ = (0.1, 30.0)  # band of the variances (SPEC section 11 rms)

@@ -62,6 +62,8 @@ class FitResult:
         The fitted PSD model (profiles.psd_models).
     track : int
         Track fitted.
+    bands : BandPSD
+        The band-averaged estimate the fit was made on (for plots).
     """
 
     model: str
@@ -74,6 +76,7 @@ class FitResult:
     log10_model: np.ndarray = field(repr=False)
     psd_model: object = field(repr=False)
     track: int = 0
+    bands: BandPSD | None = field(default=None, repr=False)
 
     def as_dict(self) -> dict:
         """JSON-ready summary ``{"model", "params", "fixed", "r2", "band_cpm", "n_bands", "track"}``."""
@@ -135,7 +138,7 @@ def fit_psd(psd: SpatialPSD, model: str, band=None, fraction: int = 3, track: in
         params = {"gd0": gd0, "gd0_1e-6m3": gd0 / COEFF_UNIT_M3, "w": 2.0, "n_ref": ISO_N0,
                   "class": fitted.iso_class}
         return FitResult("iso", params, ("w",), (nmin, nmax), _r2(y, model_log(fitted)), bands.n_center, y,
-                         model_log(fitted), fitted, track)
+                         model_log(fitted), fitted, track, bands)
 
     preset = get_preset("asphalt-china" if model == "asphalt" else "cement-china")
     alpha0 = float(alpha_start if alpha_start is not None else preset.alpha)
@@ -182,4 +185,4 @@ def fit_psd(psd: SpatialPSD, model: str, band=None, fraction: int = 3, track: in
     params = {k: v for k, v in fitted.params.items()}
     fixed = tuple(["alpha"] if not fit_alpha else []) + (("n0",) if model == "cement" else ())
     yhat = model_log(fitted)
-    return FitResult(model, params, fixed, (nmin, nmax), _r2(y, yhat), bands.n_center, y, yhat, fitted, track)
+    return FitResult(model, params, fixed, (nmin, nmax), _r2(y, yhat), bands.n_center, y, yhat, fitted, track, bands)

@@ -18,6 +18,7 @@ else:  # pragma: no cover
     import tomli as tomllib
 
 G = 9.80665  # standard gravity [m/s^2]
+KMH = 1.0 / 3.6  # one km/h in m/s (km/h only at the edges)
 DATA_DIR = Path(__file__).parent / "data"
 MASS_CASES = ("taxi", "takeoff", "landing")
 GEARS = ("n", "r", "l")

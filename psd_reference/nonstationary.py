@@ -41,13 +41,12 @@ import numpy as np
 
 from profiles.coherence import check_coherence_kind, coherence, input_weight
 
-from .aircraft import Aircraft, load_aircraft, static_loads
+from .aircraft import KMH, Aircraft, load_aircraft, static_loads
 from .batch import trapezoid_weights
 from .linear_model import MAIN_RESPONSES, RESPONSES, GearParams, frf_condensed, output_rows, response_key, \
     system_matrices
 from .pem import DEFAULT_BAND_HZ, DEFAULT_DF_HZ, frequency_grid
 
-KMH = 1.0 / 3.6
 #: air density [kg/m^3] and B737-800 wing area [m^2] of the lift model (SPEC section 9, ASSUMED)
 RHO_AIR = 1.225
 WING_AREA_M2 = 124.6
