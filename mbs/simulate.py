@@ -145,8 +145,9 @@ class RunResult:
         from .statistics import run_summary
         return run_summary(self, self.statistics() if stats is None else stats)
 
-    def _rows(self, every: int) -> slice:
-        """Every ``every``-th output row, keeping the row at t = 0 (the scenario's start)."""
+    def rows(self, every: int = 1) -> slice:
+        """The output rows written with ``every``: every ``every``-th row, keeping the row at t = 0 (the
+        scenario's start); ``as_dict(every)`` and ``inputs(every)`` hold these rows of every series."""
         every = int(every)
         if every < 1:
             raise InputError(f"output thinning must keep every n-th row with n >= 1, got {every}")
@@ -158,7 +159,7 @@ class RunResult:
 
         ``every``: keep every n-th row (the row at t = 0 is kept).
         """
-        rows = self._rows(every)
+        rows = self.rows(every)
         cols = {"t_s": self.t[rows], "s_m": self.s[rows]}
         if self.station is not None:
             cols["station_m"] = self.station[rows]
@@ -168,7 +169,7 @@ class RunResult:
 
     def inputs(self, every: int = 1) -> dict:
         """The wheel inputs applied as columns: t_s, q_n, q_r, q_l [m], dq_n, dq_r, dq_l [m/s]."""
-        rows = self._rows(every)
+        rows = self.rows(every)
         cols = {"t_s": self.t[rows]}
         cols.update({f"q_{g}": self.q[rows, i] for i, g in enumerate(GEAR_NAMES)})
         cols.update({f"dq_{g}": self.dq[rows, i] for i, g in enumerate(GEAR_NAMES)})

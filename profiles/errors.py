@@ -9,8 +9,10 @@ Subclasses: ``profiles.profile_io.ProfileFormatError`` and ``ProfileLengthError`
 ``ProfileUnitError``, ``psd_reference.aircraft.ParameterError``, ``mbs.excitation.ProfileTooShortError``,
 ``mbs.studies.montecarlo.StudyMismatch`` and ``ResultsFileError``, ``mbs.cli.common.UsageError``.
 
-:func:`positive_number` is the one parse-and-check of a positive parameter given in Python (the command line
-has its own wording, ``mbs.cli.common.positive``).
+:func:`positive_number` is the one parse-and-check of a positive parameter given in Python. :func:`positive`,
+:func:`at_most` and :func:`choice` are the checks worded for a named option (``--duration must be positive
+[s], got -1``): the command line (``mbs.cli.common``, raising its ``UsageError``) and the libraries that take
+the command line's inputs (``mbs.studies.run``) share them, so a check has one wording wherever it is made.
 """
 from __future__ import annotations
 
@@ -42,3 +44,28 @@ def positive_number(value, name: str, what: str = "a positive number", error: ty
     if not math.isfinite(v) or v <= 0:
         raise error(f"{name}: expected {what}, got {value!r}")
     return v
+
+
+def choice(value: str, valid, what: str, error: type = InputError) -> str:
+    """Check a named option, listing the valid names in the error."""
+    if value not in valid:
+        raise error(f"unknown {what} {value!r}; valid: {', '.join(valid)}")
+    return value
+
+
+def positive(value, flag: str, unit: str = "", allow_zero: bool = False, error: type = InputError):
+    """Check that ``value`` (None passes) is a finite positive number; the one wording of every such check."""
+    if value is None:
+        return value
+    if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
+        need = "non-negative" if allow_zero else "positive"
+        unit_text = f" [{unit}]" if unit else ""
+        raise error(f"{flag} must be {need}{unit_text}, got {value:g}")
+    return value
+
+
+def at_most(value, flag: str, limit: float, unit: str, why: str, error: type = InputError):
+    """Check an upper plausibility bound (None passes), saying why the bound is there."""
+    if value is not None and value > limit:
+        raise error(f"{flag} {value:g} {unit} is above {limit:g} {unit} ({why})")
+    return value

@@ -1,7 +1,8 @@
 """Profile preprocessing before PSD estimation: linear detrend, zero-phase high-pass, despike.
 
 Every function takes a :class:`~profiles.profile_io.Profile` and returns a new one, appending the step
-and its settings to ``provenance["processing"]``.
+and its settings to ``provenance["processing"]``; :func:`spike_note` is the one console line naming what
+``despike`` replaced (every command that reads a profile prints it).
 
 References
 ----------
@@ -127,3 +128,24 @@ def despike(profile: Profile, threshold: float = 25.0, window: int = 5) -> Profi
     """
     tracks, step = despike_tracks(profile.x, profile.tracks, threshold, window)
     return profile.replace(tracks=tracks, provenance_step=step)
+
+
+def _signed_length(v_m: float) -> str:
+    return f"{v_m:+.3g} m" if abs(v_m) >= 1.0 else f"{1e3 * v_m:+.3g} mm"
+
+
+def spike_note(path, provenance: dict) -> str:
+    """One line naming the spikes ``--despike`` replaced (track, station, size), or saying there were none."""
+    steps = [s for s in provenance.get("processing", []) if s.get("step") == "despike"]
+    if not steps:
+        return f"despike {path}: not applied"
+    step = steps[-1]  # the one just applied (a taxisim file may record an earlier one)
+    spikes = [(j, x, size) for j, (xs, sizes) in enumerate(zip(step["x_m"], step["size_m"]))
+              for x, size in zip(xs, sizes)]
+    rule = f"beyond {step['threshold_sigma']:g} noise sigmas of a {step['window']}-point running median"
+    if not spikes:
+        return f"despike {path}: no spikes ({rule})"
+    listed = ", ".join(f"track {j} at {x:g} m ({_signed_length(size)})" for j, x, size in spikes[:10])
+    more = f" and {len(spikes) - 10} more (provenance)" if len(spikes) > 10 else ""
+    return (f"despike {path}: {len(spikes)} spike{'s' * (len(spikes) > 1)} ({rule}), each replaced by linear "
+            f"interpolation between its neighbours: {listed}{more}")

@@ -980,6 +980,15 @@ def _own_file_options(path, distance_unit, elevation_unit, delimiter, columns) -
                                  f"to delimited text only")
 
 
+def reading_options(options) -> dict:
+    """Keyword arguments of :func:`read_profile` from the reading options of a command (an object with the
+    attributes ``units``, ``distance_units``, ``elevation_units``, ``fill``, ``delimiter``, ``columns``,
+    ``despike``: the ``--units`` ... options; ``units`` gives both units unless one is given)."""
+    return {"distance_unit": options.distance_units or options.units,
+            "elevation_unit": options.elevation_units or options.units, "fill": options.fill,
+            "delimiter": options.delimiter, "columns": options.columns, "despike": options.despike}
+
+
 def read_profile(path, distance_unit: str | None = None, elevation_unit: str | None = None,
                  fill: str | None = None, y_offsets=None, delimiter: str | None = None,
                  columns=None, despike: bool = False, direction=None) -> Profile:

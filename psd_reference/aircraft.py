@@ -172,7 +172,7 @@ class Aircraft:
         if self.touchdown is not None:
             object.__setattr__(self, "touchdown", _touchdown(self.touchdown, where))
 
-    def replace(self, **changes) -> "Aircraft":
+    def replace(self, **changes) -> Aircraft:
         """A copy with some parameters changed (validated again).
 
         ``mass_cases`` follows: a new Ms is the Ms of the (new) mass case, and a new mass case alone
@@ -187,6 +187,23 @@ class Aircraft:
                     raise ParameterError(f"{self.source}: missing field 'mass_cases.{case}'")
                 changes["Ms"] = self.mass_cases[case]
         return dataclasses.replace(self, **changes)
+
+    def at_mass_case(self, mass_case: str) -> Aircraft:
+        """The same aircraft file at another of its mass cases (equal to ``load_aircraft(file, mass_case)``).
+
+        How every study moves between mass cases (docs/ARCHITECTURE.md: an aircraft reaches a study as a
+        loaded Aircraft; a worker process gets the object itself, never a name to load again).
+
+        Raises
+        ------
+        ParameterError
+            An unknown mass case, or one the file does not give (the loader's wording).
+        """
+        if mass_case == self.mass_case:
+            return self
+        if mass_case not in MASS_CASES:
+            raise ParameterError(f"unknown mass case {mass_case!r}; valid: {', '.join(MASS_CASES)}")
+        return self.replace(mass_case=mass_case)
 
     # --- gear-ordered views (n, r, l) ---
     unsprung_masses = _per_gear("m", "Unsprung masses [kg].")

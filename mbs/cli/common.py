@@ -7,8 +7,8 @@ the traceback with ``--debug``); 130 interrupted.
 from __future__ import annotations
 
 import contextlib
-import math
 
+from profiles import errors as checks
 from profiles.errors import InputError
 
 
@@ -38,28 +38,18 @@ def resumable_study_errors(same: str, failure, kept: str, path):
 
 
 def choice(value: str, valid, what: str) -> str:
-    """Check a named option, listing the valid names in the error."""
-    if value not in valid:
-        raise UsageError(f"unknown {what} {value!r}; valid: {', '.join(valid)}")
-    return value
+    """Check a named option, listing the valid names in the error (:func:`profiles.errors.choice`)."""
+    return checks.choice(value, valid, what, error=UsageError)
 
 
 def positive(value, flag: str, unit: str = "", allow_zero: bool = False):
-    """Check that ``value`` (None passes) is a finite positive number; the one wording of every such check."""
-    if value is None:
-        return value
-    if not math.isfinite(value) or value < 0 or (value == 0 and not allow_zero):
-        need = "non-negative" if allow_zero else "positive"
-        unit_text = f" [{unit}]" if unit else ""
-        raise UsageError(f"{flag} must be {need}{unit_text}, got {value:g}")
-    return value
+    """Check that ``value`` (None passes) is a finite positive number (:func:`profiles.errors.positive`)."""
+    return checks.positive(value, flag, unit, allow_zero, error=UsageError)
 
 
 def at_most(value, flag: str, limit: float, unit: str, why: str):
-    """Check an upper plausibility bound (None passes), saying why the bound is there."""
-    if value is not None and value > limit:
-        raise UsageError(f"{flag} {value:g} {unit} is above {limit:g} {unit} ({why})")
-    return value
+    """Check an upper plausibility bound (None passes), saying why (:func:`profiles.errors.at_most`)."""
+    return checks.at_most(value, flag, limit, unit, why, error=UsageError)
 
 
 def load_aircraft_arg(name_or_path, mass_case: str = "taxi"):

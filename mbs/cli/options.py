@@ -7,7 +7,8 @@ bad value with the same one-line message. Defaults are imported from the module 
 from __future__ import annotations
 
 from profiles.coherence import COHERENCE_KINDS
-from profiles.profile_io import MAX_GAP_M, UNITS_M
+from profiles.preprocess import spike_note
+from profiles.profile_io import MAX_GAP_M, UNITS_M, reading_options
 from profiles.psd_models import DEFAULT_PRESET, preset_names
 from psd_reference.aircraft import DEFAULT_AIRCRAFT, MASS_CASES
 from psd_reference.pem import DEFAULT_BAND_HZ, DEFAULT_DF_HZ, REFERENCE_SPEED_KMH, frequency_grid
@@ -161,33 +162,6 @@ def add_profile_reading(p, survey: bool = False) -> None:
                                  f"got {a.columns!r}")
             a.columns = tuple(cols)
     _register(p, check)
-
-
-def reading_options(args) -> dict:
-    """Keyword arguments of :func:`profiles.profile_io.read_profile` from the reading options."""
-    return {"distance_unit": args.distance_units or args.units, "elevation_unit": args.elevation_units or args.units,
-            "fill": args.fill, "delimiter": args.delimiter, "columns": args.columns, "despike": args.despike}
-
-
-def _signed_length(v_m: float) -> str:
-    return f"{v_m:+.3g} m" if abs(v_m) >= 1.0 else f"{1e3 * v_m:+.3g} mm"
-
-
-def spike_note(path, provenance: dict) -> str:
-    """One line naming the spikes ``--despike`` replaced (track, station, size), or saying there were none."""
-    steps = [s for s in provenance.get("processing", []) if s.get("step") == "despike"]
-    if not steps:
-        return f"despike {path}: not applied"
-    step = steps[-1]  # the one just applied (a taxisim file may record an earlier one)
-    spikes = [(j, x, size) for j, (xs, sizes) in enumerate(zip(step["x_m"], step["size_m"]))
-              for x, size in zip(xs, sizes)]
-    rule = f"beyond {step['threshold_sigma']:g} noise sigmas of a {step['window']}-point running median"
-    if not spikes:
-        return f"despike {path}: no spikes ({rule})"
-    listed = ", ".join(f"track {j} at {x:g} m ({_signed_length(size)})" for j, x, size in spikes[:10])
-    more = f" and {len(spikes) - 10} more (provenance)" if len(spikes) > 10 else ""
-    return (f"despike {path}: {len(spikes)} spike{'s' * (len(spikes) > 1)} ({rule}), each replaced by linear "
-            f"interpolation between its neighbours: {listed}{more}")
 
 
 def read_profile_arg(args, path):
