@@ -280,12 +280,12 @@ def test_replay_profile_is_the_high_pass_of_the_profile_on_an_endless_line():
 
 
 @pytest.mark.parametrize("kwargs, error, match", [
-    ({"speeds_kmh": []}, A.AssessInputError, "at least one replay speed"),
+    ({"speeds_kmh": []}, A.AssessInputError, "--speeds: give at least one speed"),
     ({"speeds_kmh": [80, 0]}, A.AssessInputError, "must be positive"),
     ({"speeds_kmh": [-40]}, A.AssessInputError, "must be positive"),
     ({"speeds_kmh": [80, 80]}, A.AssessInputError, "given twice"),
     ({"segment_m": 700.0}, indices.IndexLengthError, "a 700 m segment needs a profile at least 700 m"),
-    ({"segment_m": 0.0}, A.AssessInputError, "segment: expected a positive length"),
+    ({"segment_m": 0.0}, A.AssessInputError, "--segment must be positive"),
     ({"takeoff": True, "start_station_m": 601.0}, A.AssessInputError, "start station 601 m is outside"),
     ({"landing": True, "touchdown_station_m": -5.0}, A.AssessInputError, "touchdown station -5 m is outside"),
     ({"straightedge_user": (130.0, 0.003)}, indices.IndexLengthError, "longer than 120 m"),
@@ -399,3 +399,44 @@ def test_a_dip_and_a_long_bump_rank_in_opposite_orders_under_the_two_sets():
     assert [r["section"] for r in cons][:2] == [0, 2] and cons[0]["governing_ratio"] == pytest.approx(2.0, rel=1e-6)
     assert [r["section"] for r in serv.ranking][:2] == [2, 0]
     assert serv.ranking[0]["governing"]["criterion"] == "Boeing bump (BBI)"
+
+
+#: (assess keywords, taxisim assess options, the one error line): each option check made once, in the library
+LIBRARY_WORDING = [
+    ({"speeds_kmh": []}, ["--speeds"],
+     "--speeds: give at least one speed [km/h], or leave the option out for the default (40 80 120)"),
+    ({"speeds_kmh": [80, 0]}, ["--speeds", "80", "0"], "--speeds must be positive [km/h], got 0"),
+    ({"speeds_kmh": [600]}, ["--speeds", "600"], "--speeds 600 km/h is above 500 km/h: give ground speeds in km/h"),
+    ({"speeds_kmh": [80, 80]}, ["--speeds", "80", "80"], "--speeds: 80 km/h is given twice"),
+    ({"start_station_m": 500.0}, ["--start-station", "500"],
+     "--start-station is the brake-release station of --takeoff; add --takeoff or drop it"),
+    ({"landing": True, "touchdown_station_m": float("inf")}, ["--landing", "--touchdown-station", "inf"],
+     "--touchdown-station must be a finite station [m], got inf"),
+    ({"segment_m": 0.0}, ["--segment", "0"], "--segment must be positive [m], got 0"),
+    ({"highpass_m": -1.0}, ["--highpass", "-1"], "--highpass must be >= 0 [m], got -1"),
+    ({"contact_length_m": 6.0}, ["--tyre-envelope", "6"],
+     "--tyre-envelope 6 m is above 5 m (a tyre's contact length is well below a metre)"),
+    ({"straightedge_mode": "laser"}, ["--straightedge-mode", "laser"],
+     "unknown straightedge mode 'laser'; valid: " + ", ".join(indices.STRAIGHTEDGE_MODES)),
+    ({"straightedge_user": (3.0, -0.003)}, ["--straightedge", "3", "-3"],
+     "--straightedge LIMIT_MM must be positive [mm], got -3"),
+    ({"iri_limit_m_per_km": -2.0}, ["--iri-limit", "-2"], "--iri-limit must be positive [m/km], got -2"),
+]
+
+
+@pytest.mark.parametrize("kwargs, argv, message", LIBRARY_WORDING, ids=[c[1][0] for c in LIBRARY_WORDING])
+def test_an_option_is_checked_once_in_the_library_with_the_commands_wording(kwargs, argv, message, monkeypatch,
+                                                                            tmp_path, capsys):
+    """assess() refuses a bad option with exactly the line taxisim assess prints (one check, one wording)."""
+    from mbs.cli import main
+    from profiles.profile_io import MEASURED_PROFILE
+
+    def no_run(*a, **k):
+        raise AssertionError("a replay started")
+    monkeypatch.setattr(simulate, "run", no_run)
+    monkeypatch.setattr(A, "profile_indices", no_run)
+    with pytest.raises(A.AssessInputError) as err:
+        A.assess(line_profile(), **kwargs)
+    assert str(err.value) == message
+    assert main(["assess", str(MEASURED_PROFILE), "--units", "m", *argv, "--out", str(tmp_path / "out")]) == 2
+    assert capsys.readouterr().err == f"taxisim: error: {message}\n"

@@ -2,20 +2,23 @@
 from __future__ import annotations
 
 import csv
-import math
 from pathlib import Path
 
 import numpy as np
 
 from . import command_help
-from .common import RunFailure, UsageError, at_most, positive
-from .options import (add_aircraft, add_engine, add_out, add_profile_reading, add_workers, read_profile_arg,
-                      reading_options)
+from .common import RunFailure, UsageError
+from .options import (
+    add_aircraft,
+    add_engine,
+    add_out,
+    add_profile_reading,
+    add_workers,
+    read_profile_arg,
+    reading_options,
+)
 from .output import safe_output, write_csv, write_json
 from .profile import add_iri_method, grid_note
-
-#: the longest tyre-enveloping length accepted [m] (as ``taxisim run``)
-MAX_CONTACT_LENGTH_M = 5.0
 
 
 def register(sub):
@@ -143,37 +146,19 @@ def _check_survey(args) -> None:
                 parse_direction(d)
             except ProfileFormatError as err:
                 raise UsageError(f"--{err}") from None
-    positive(args.pair_tolerance, "--pair-tolerance", "m")
 
 
 def _check(args) -> None:
-    from profiles.indices import STRAIGHTEDGE_MODES
-
-    from .common import choice
+    """The options, checked before the profile is read: a survey's here, the others by the library's one
+    check (:func:`mbs.studies.assess.check_options`, the command's wording), then the repairs."""
+    from ..studies.assess import check_options
 
     _check_survey(args)
-    if args.start_station is not None and not args.takeoff:
-        raise UsageError("--start-station is the brake-release station of --takeoff; add --takeoff or drop it")
-    if args.touchdown_station is not None and not args.landing:
-        raise UsageError("--touchdown-station is the touchdown station of --landing; add --landing or drop it")
-    for flag, v in (("--start-station", args.start_station), ("--touchdown-station", args.touchdown_station)):
-        if v is not None and not math.isfinite(v):
-            raise UsageError(f"{flag} must be a finite station [m], got {v:g}")
-    positive(args.segment, "--segment", "m")
-    if args.speeds is not None and not args.speeds:
-        raise UsageError("--speeds: give at least one speed [km/h], or leave the option out for the default")
-    for v in args.speeds or ():
-        positive(v, "--speeds", "km/h")
-    if args.highpass is not None and (not math.isfinite(args.highpass) or args.highpass < 0):
-        raise UsageError(f"--highpass must be >= 0 [m], got {args.highpass:g}")
-    positive(args.tyre_envelope, "--tyre-envelope", "m")
-    at_most(args.tyre_envelope, "--tyre-envelope", MAX_CONTACT_LENGTH_M, "m",
-            "a tyre's contact length is well below a metre")
-    positive(args.iri_limit, "--iri-limit", "m/km")
-    if args.straightedge is not None:
-        positive(args.straightedge[0], "--straightedge LENGTH_M", "m")
-        positive(args.straightedge[1], "--straightedge LIMIT_MM", "mm")
-    choice(args.straightedge_mode, STRAIGHTEDGE_MODES, "straightedge mode")
+    check_options(speeds_kmh=args.speeds if args.speeds is not None else _default_speeds(), takeoff=args.takeoff,
+                  landing=args.landing, start_station_m=args.start_station, touchdown_station_m=args.touchdown_station,
+                  segment_m=args.segment, highpass_m=args.highpass, contact_length_m=args.tyre_envelope,
+                  straightedge_mode=args.straightedge_mode, straightedge_user=_user_straightedge(args),
+                  iri_limit_m_per_km=args.iri_limit)
     if args.repair:
         from ..studies.repair import RepairInputError, parse_repair
 
@@ -183,6 +168,11 @@ def _check(args) -> None:
             raise UsageError(str(err)) from None
     else:
         args.repairs = []
+
+
+def _user_straightedge(args):
+    """``--straightedge LENGTH_M LIMIT_MM`` as (length [m], limit [m]), or None."""
+    return None if args.straightedge is None else (args.straightedge[0], 1e-3 * args.straightedge[1])
 
 
 def write_sections_csv(path: Path, sections: dict, comment: str, columns=None) -> None:
@@ -237,7 +227,7 @@ def run_assess(args) -> int:
             raise UsageError(str(err)) from None
     criteria = (boeing_bump_criteria() if args.bump_criteria == "boeing" else None if args.bump_criteria == "none"
                 else read_bump_criteria(args.bump_criteria))
-    user = None if args.straightedge is None else (args.straightedge[0], 1e-3 * args.straightedge[1])
+    user = _user_straightedge(args)
     try:  # the criteria checked against the options before anything is computed
         chosen = resolve_criteria(args.criteria, CriteriaContext(args.straightedge_mode, criteria, user, args.iri_limit))
     except CriteriaInputError as err:
@@ -364,7 +354,7 @@ def run_survey(args) -> int:
 
     criteria = (boeing_bump_criteria() if args.bump_criteria == "boeing" else None if args.bump_criteria == "none"
                 else read_bump_criteria(args.bump_criteria))
-    user = None if args.straightedge is None else (args.straightedge[0], 1e-3 * args.straightedge[1])
+    user = _user_straightedge(args)
     try:
         chosen = resolve_criteria(args.criteria, CriteriaContext(args.straightedge_mode, criteria, user, args.iri_limit))
     except CriteriaInputError as err:

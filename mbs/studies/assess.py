@@ -50,8 +50,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from profiles import errors as checks
 from profiles import indices
-from profiles.errors import InputError, positive_number
+from profiles.errors import InputError
 from profiles.profile_io import Profile
 from profiles.synthesis import DEFAULT_BAND
 from psd_reference.aircraft import DEFAULT_AIRCRAFT, KMH, G
@@ -119,30 +120,40 @@ def plan_runs(speeds_kmh=DEFAULT_SPEEDS_KMH, takeoff: bool = False, landing: boo
               first_station_m: float = 0.0) -> tuple:
     """The replays of an assessment, checked: taxi at each speed, then takeoff and landing if asked.
 
+    The one check of the runs' inputs, worded with ``taxisim assess``'s options (the command calls it
+    through :func:`check_options` before it reads the profile).
+
     Raises
     ------
     AssessInputError
         An empty speed list, a speed that is not a positive finite number of km/h (or above
-        MAX_SPEED_KMH), a speed given twice.
+        MAX_SPEED_KMH), a speed given twice; a start (touchdown) station without a takeoff (landing) or
+        not a finite number.
     """
     speeds = [] if speeds_kmh is None else list(speeds_kmh)
     if not speeds:
-        raise AssessInputError("speeds: give at least one replay speed [km/h] (default "
-                               f"{' '.join(f'{v:g}' for v in DEFAULT_SPEEDS_KMH)})")
+        raise AssessInputError("--speeds: give at least one speed [km/h], or leave the option out for the default "
+                               f"({' '.join(f'{v:g}' for v in DEFAULT_SPEEDS_KMH)})")
+    if start_station_m is not None and not takeoff:
+        raise AssessInputError("--start-station is the brake-release station of --takeoff; add --takeoff or drop it")
+    if touchdown_station_m is not None and not landing:
+        raise AssessInputError("--touchdown-station is the touchdown station of --landing; add --landing or drop it")
+    for flag, v in (("--start-station", start_station_m), ("--touchdown-station", touchdown_station_m)):
+        if v is not None and not math.isfinite(v):
+            raise AssessInputError(f"{flag} must be a finite station [m], got {v:g}")
     runs = []
     for v in speeds:
         try:
             v = float(v)
         except (TypeError, ValueError):
-            raise AssessInputError(f"speeds: expected positive numbers of km/h, got {v!r}") from None
-        if not math.isfinite(v) or v <= 0:
-            raise AssessInputError(f"speeds: every speed must be positive [km/h], got {v:g}")
+            raise AssessInputError(f"--speeds: expected positive numbers of km/h, got {v!r}") from None
+        checks.positive(v, "--speeds", "km/h", error=AssessInputError)
         if v > MAX_SPEED_KMH:
-            raise AssessInputError(f"speeds: {v:g} km/h is above {MAX_SPEED_KMH:g} km/h: give ground speeds "
+            raise AssessInputError(f"--speeds {v:g} km/h is above {MAX_SPEED_KMH:g} km/h: give ground speeds "
                                    "in km/h")
         name = f"taxi-{v:g}kmh"
         if any(r.name == name for r in runs):
-            raise AssessInputError(f"speeds: {v:g} km/h is given twice")
+            raise AssessInputError(f"--speeds: {v:g} km/h is given twice")
         runs.append(RunSpec(name, "taxi", "taxi", speed_kmh=v))
     if takeoff:
         runs.append(RunSpec("takeoff", "takeoff", "takeoff",
@@ -151,6 +162,48 @@ def plan_runs(speeds_kmh=DEFAULT_SPEEDS_KMH, takeoff: bool = False, landing: boo
         runs.append(RunSpec("landing", "landing", "landing",
                             station_m=first_station_m if touchdown_station_m is None else float(touchdown_station_m)))
     return tuple(runs)
+
+
+def check_options(*, speeds_kmh=DEFAULT_SPEEDS_KMH, takeoff: bool = False, landing: bool = False,
+                  start_station_m: float | None = None, touchdown_station_m: float | None = None,
+                  segment_m: float = DEFAULT_SEGMENT_M, highpass_m: float | None = DEFAULT_HIGHPASS_M,
+                  contact_length_m: float | None = None, straightedge_mode: str = DEFAULT_STRAIGHTEDGE_MODE,
+                  straightedge_user=None, iri_limit_m_per_km: float | None = None) -> tuple:
+    """Check an assessment's inputs that do not depend on the profile, once, with ``taxisim assess``'s
+    wording; returns the runs (:func:`plan_runs`, stations still to be checked against the profile).
+
+    :func:`assess` and :func:`mbs.studies.survey.assess_survey` call it first; the command calls it before
+    it reads the profile, so that a bad option is refused before a file is read.
+
+    Raises
+    ------
+    AssessInputError
+        Naming the option: the speeds and stations (:func:`plan_runs`), a section length that is not
+        positive, a negative high-pass wavelength, a tyre-enveloping length that is not positive or above
+        :data:`mbs.studies.run.MAX_CONTACT_LENGTH_M`, an unknown straightedge mode, a user straightedge or
+        an IRI limit that is not positive.
+    """
+    from .run import MAX_CONTACT_LENGTH_M
+
+    runs = plan_runs(speeds_kmh, takeoff, landing, start_station_m, touchdown_station_m)
+    try:
+        segment = float(segment_m)
+    except (TypeError, ValueError):
+        raise AssessInputError(f"--segment: expected a positive length [m], got {segment_m!r}") from None
+    checks.positive(segment, "--segment", "m", error=AssessInputError)
+    if highpass_m is not None and (not math.isfinite(highpass_m) or highpass_m < 0):
+        raise AssessInputError(f"--highpass must be >= 0 [m], got {highpass_m:g}")
+    checks.positive(contact_length_m, "--tyre-envelope", "m", error=AssessInputError)
+    checks.at_most(contact_length_m, "--tyre-envelope", MAX_CONTACT_LENGTH_M, "m",
+                   "a tyre's contact length is well below a metre", error=AssessInputError)
+    checks.positive(iri_limit_m_per_km, "--iri-limit", "m/km", error=AssessInputError)
+    if straightedge_user is not None:
+        length_m, limit_m = straightedge_user
+        checks.positive(length_m, "--straightedge LENGTH_M", "m", error=AssessInputError)
+        checks.positive(None if limit_m is None else 1e3 * limit_m, "--straightedge LIMIT_MM", "mm",
+                        error=AssessInputError)
+    checks.choice(straightedge_mode, indices.STRAIGHTEDGE_MODES, "straightedge mode", error=AssessInputError)
+    return runs
 
 
 def replay_profile(profile: Profile, highpass_m: float | None, extension_m: float = EXTENSION_M,
@@ -543,7 +596,7 @@ def check_inputs(profile: Profile, segment_m, runs, track: int, straightedge_use
     """
     x0, x1 = float(profile.x[0]), float(profile.x[-1])
     length = x1 - x0
-    seg = positive_number(segment_m, "segment", "a positive length [m]", AssessInputError)
+    seg = float(segment_m)  # checked by check_options
     if length < seg * (1 - 1e-12):
         raise indices.IndexLengthError(f"profile: {length:g} m long; a {seg:g} m segment needs a profile at "
                                        f"least {seg:g} m long")
@@ -558,9 +611,7 @@ def check_inputs(profile: Profile, segment_m, runs, track: int, straightedge_use
             raise indices.IndexLengthError(f"profile: {length:g} m long; the {name.upper()} straightedge needs "
                                            f"{p.length_m:g} m")
     if straightedge_user is not None:
-        ls, lim = straightedge_user
-        if not (math.isfinite(ls) and ls > 0 and math.isfinite(lim) and lim > 0):
-            raise AssessInputError(f"straightedge: expected a positive length [m] and limit, got {ls:g}, {lim:g}")
+        ls = straightedge_user[0]  # positive: checked by check_options
         if ls > min(length, indices.BUMP_MAX_LENGTH_M) * (1 + 1e-12):
             raise indices.IndexLengthError(f"straightedge: a {ls:g} m straightedge is longer than "
                                            f"{'the profile' if length < 120 else '120 m'} "
@@ -792,11 +843,10 @@ def assess(profile: Profile, *, segment_m: float = DEFAULT_SEGMENT_M, speeds_kmh
     t_all = time.perf_counter()
     if engine not in simulate.ENGINES:
         raise AssessInputError(f"engine: expected one of {', '.join(simulate.ENGINES)}, got {engine!r}")
-    if straightedge_mode not in indices.STRAIGHTEDGE_MODES:
-        raise AssessInputError(f"straightedge mode: expected one of {', '.join(indices.STRAIGHTEDGE_MODES)}, "
-                               f"got {straightedge_mode!r}")
-    if iri_limit_m_per_km is not None and not (math.isfinite(iri_limit_m_per_km) and iri_limit_m_per_km > 0):
-        raise AssessInputError(f"iri limit: expected a positive number of m/km, got {iri_limit_m_per_km!r}")
+    check_options(speeds_kmh=speeds_kmh, takeoff=takeoff, landing=landing, start_station_m=start_station_m,
+                  touchdown_station_m=touchdown_station_m, segment_m=segment_m, highpass_m=highpass_m,
+                  contact_length_m=contact_length_m, straightedge_mode=straightedge_mode,
+                  straightedge_user=straightedge_user, iri_limit_m_per_km=iri_limit_m_per_km)
     bump_criteria = indices.resolve_bump_criteria(bump_criteria)
     chosen = resolve_criteria(criteria, CriteriaContext(straightedge_mode, bump_criteria, straightedge_user,
                                                         iri_limit_m_per_km))

@@ -21,12 +21,12 @@ SPEC.md sections 1 (y to the right, mains at -a and +b), 9, 11, 13, 16; README `
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from dataclasses import dataclass
 
 import numpy as np
 
+from profiles import errors as checks
 from profiles import indices
 from profiles.profile_io import Profile
 from profiles.survey import Survey
@@ -218,8 +218,11 @@ def assess_survey(survey: Survey, *, segment_m: float = A.DEFAULT_SEGMENT_M, spe
     t_all = time.perf_counter()
     if engine not in simulate.ENGINES:
         raise A.AssessInputError(f"engine: expected one of {', '.join(simulate.ENGINES)}, got {engine!r}")
-    if not (math.isfinite(pair_tolerance_m) and pair_tolerance_m > 0):
-        raise A.AssessInputError(f"pair tolerance: expected a positive length [m], got {pair_tolerance_m!r}")
+    A.check_options(speeds_kmh=speeds_kmh, takeoff=takeoff, landing=landing, start_station_m=start_station_m,
+                    touchdown_station_m=touchdown_station_m, segment_m=segment_m, highpass_m=highpass_m,
+                    contact_length_m=contact_length_m, straightedge_mode=straightedge_mode,
+                    straightedge_user=straightedge_user, iri_limit_m_per_km=iri_limit_m_per_km)
+    checks.positive(pair_tolerance_m, "--pair-tolerance", "m", error=A.AssessInputError)
     bump_criteria = indices.resolve_bump_criteria(bump_criteria)
     chosen = resolve_criteria(criteria, CriteriaContext(straightedge_mode, bump_criteria, straightedge_user,
                                                         iri_limit_m_per_km))
