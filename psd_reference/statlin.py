@@ -339,16 +339,9 @@ def law_shape_of(ac: Aircraft, classes: dict | None = None) -> dict:
     return shape
 
 
-def _shape_kwargs(shape: dict | None, kwargs: dict) -> dict:
-    """A shape dict from ``shape`` and the historical keywords ``xc`` [m] (xc_m) and ``rebound_ratio``."""
-    out = dict(shape or {})
-    if kwargs.get("xc") is not None:
-        out["xc_m"] = float(kwargs.pop("xc"))
-    kwargs.pop("xc", None)
-    for key in list(kwargs):
-        if kwargs[key] is not None:
-            out[key] = float(kwargs[key])
-    return out
+def _shape_values(shape: dict | None) -> dict:
+    """A shape dict (the laws' ``SHAPE`` keys, e.g. the cubic law's ``xc_m``, ``rebound_ratio``) as floats."""
+    return {k: float(v) for k, v in (shape or {}).items()}
 
 
 def _calibration_pem(ac: Aircraft, roughness, speed, coherence, band, df, tol: float = 1e-13,
@@ -371,9 +364,8 @@ def _calibration_pem(ac: Aircraft, roughness, speed, coherence, band, df, tol: f
 
 
 def calibrate_gear_laws(ac: Aircraft, roughness, speed: float, coherence: str = "isotropic",
-                        band=DEFAULT_BAND_HZ, df: float = DEFAULT_DF_HZ, xc: float | None = None,
-                        rebound_ratio: float | None = None, tol: float = 1e-13, classes: dict | None = None,
-                        shape: dict | None = None):
+                        band=DEFAULT_BAND_HZ, df: float = DEFAULT_DF_HZ, tol: float = 1e-13,
+                        classes: dict | None = None, shape: dict | None = None):
     """Calibrate the nose and main strut laws of ``ac`` (SPEC section 5).
 
     At the reference condition the linear model with the Table 2 values gives (sx, su) of every strut;
@@ -386,8 +378,9 @@ def calibrate_gear_laws(ac: Aircraft, roughness, speed: float, coherence: str = 
     ----------
     classes : dict gear key -> law class, optional (default :func:`strut_law_classes`)
     shape : dict, optional
-        The laws' shape parameters (their ``SHAPE`` keys; default :func:`law_shape_of` the file); ``xc``
-        [m] and ``rebound_ratio`` are the cubic law's, kept as keywords.
+        The laws' shape parameters, by their ``SHAPE`` keys (the cubic law's ``xc_m`` [m] and
+        ``rebound_ratio``; default :func:`law_shape_of` the file): the only way a law-specific value
+        reaches a calibration (the law protocol, docs/ARCHITECTURE.md).
 
     Returns
     -------
@@ -395,7 +388,14 @@ def calibrate_gear_laws(ac: Aircraft, roughness, speed: float, coherence: str = 
     ``"calibrated_from"``: the record of every input (:func:`calibration_record`).
     """
     classes = strut_law_classes(ac) if classes is None else dict(classes)
-    shape = {**law_shape_of(ac, classes), **_shape_kwargs(shape, {"xc": xc, "rebound_ratio": rebound_ratio})}
+    given = _shape_values(shape)
+    known = [k for cls in dict.fromkeys(classes.values()) for k in cls.SHAPE]
+    unknown = [k for k in given if k not in known]
+    if unknown:
+        raise ValueError(f"shape: {', '.join(map(repr, unknown))} is no shape parameter of the laws calibrated "
+                           f"({', '.join(sorted({c.name for c in classes.values()}))}: "
+                           f"{', '.join(known) if known else 'none'})")
+    shape = {**law_shape_of(ac, classes), **given}
     pem = _calibration_pem(ac, roughness, speed, coherence, band, df)
     sx, su = strut_statistics(pem)
     preload = static_strut_loads(ac, 0.0)
@@ -422,15 +422,14 @@ def _preset_name(roughness):
 
 
 def calibration_record(ac: Aircraft, roughness, speed: float, coherence: str = "isotropic",
-                       band=DEFAULT_BAND_HZ, df: float = DEFAULT_DF_HZ, xc: float | None = None,
-                       rebound_ratio: float | None = None, shape: dict | None = None) -> dict:
+                       band=DEFAULT_BAND_HZ, df: float = DEFAULT_DF_HZ, shape: dict | None = None) -> dict:
     """What a calibration depends on: the CALIBRATION_INPUTS of ``ac``, then the CALIBRATION_CONDITION,
     then the laws' shape (default :func:`law_shape_of` ``ac``).
 
     ``pavement`` is the preset name, or None when ``roughness`` is no preset (such laws cannot be
     recalibrated from a file, so :func:`nonlinear_toml_section` refuses to write them).
     """
-    shape = {**law_shape_of(ac), **_shape_kwargs(shape, {"xc": xc, "rebound_ratio": rebound_ratio})}
+    shape = {**law_shape_of(ac), **_shape_values(shape)}
     out = {key: float(getattr(ac, key)) for key in CALIBRATION_INPUTS}
     out.update(speed_mps=float(speed), pavement=_preset_name(roughness), coherence=coherence,
                band_hz=(float(band[0]), float(band[1])), df_hz=float(df))
@@ -438,14 +437,14 @@ def calibration_record(ac: Aircraft, roughness, speed: float, coherence: str = "
     return out
 
 
-def nonlinear_toml_section(laws: dict, stats: dict, condition: str, xc: float | None = None,
-                           rebound_ratio: float | None = None, **shape) -> str:
+def nonlinear_toml_section(laws: dict, stats: dict, condition: str, **shape) -> str:
     """The ``[nonlinear]`` TOML tables of calibrated strut laws (written by ``taxisim calibrate``).
 
     ``laws, stats`` are what :func:`calibrate_gear_laws` returns; ``[nonlinear.calibrated_from]`` records
     ``stats["calibrated_from"]`` so that a file whose values later differ is recalibrated on load
     (:func:`resolve_gear_laws`, SPEC section 5). A law other than the default names itself (``law =``).
-    ``shape`` (and the cubic law's ``xc``, ``rebound_ratio``), when given, must be the recorded shape.
+    ``shape`` (the laws' ``SHAPE`` keys, e.g. the cubic law's ``xc_m``, ``rebound_ratio``), when given, must
+    be the recorded shape.
 
     Raises
     ------
@@ -458,7 +457,7 @@ def nonlinear_toml_section(laws: dict, stats: dict, condition: str, xc: float | 
         raise ValueError("stats carry no 'calibrated_from' record: pass the stats of calibrate_gear_laws")
     shape_keys = [k for cls in (type(laws["nose"]), type(laws["main"])) for k in cls.SHAPE]
     shape_keys = list(dict.fromkeys(shape_keys))
-    given = _shape_kwargs(shape, {"xc": xc, "rebound_ratio": rebound_ratio})
+    given = _shape_values(shape)
     if any(record.get(k) != float(v) for k, v in given.items()):
         have = ", ".join(f"{_shape_label(k)[0]} = {record.get(k)!r}{_shape_label(k)[1]}" for k in given)
         want = ", ".join(f"{_shape_label(k)[0]} = {v!r}" for k, v in given.items())

@@ -151,7 +151,7 @@ def test_section_needs_its_record():
     with pytest.raises(ValueError, match="no 'calibrated_from' record"):
         nonlinear_toml_section(laws, {k: v for k, v in stats.items() if k != "calibrated_from"}, "x")
     with pytest.raises(ValueError, match="calibrated with xc = 0.1 m"):
-        nonlinear_toml_section(laws, stats, "x", xc=0.2)
+        nonlinear_toml_section(laws, stats, "x", xc_m=0.2)
     laws, stats = calibrate_gear_laws(ac, ScaledPSD(ROAD, 2.0), SPEED_REF)
     with pytest.raises(ValueError, match="no pavement preset"):
         nonlinear_toml_section(laws, stats, "x")

@@ -79,3 +79,27 @@ def test_toml_section_round_trip(tmp_path):
     back = load_aircraft(p)
     assert back.nonlinear == laws and back.Kn == ac.Kn and back.nonlinear_meta["calibration"] == "test"
     assert text.count("[nonlinear.nose]") == 1
+
+
+def test_calibration_takes_law_values_through_the_protocol_only():
+    """A law's own calibration values reach calibrate_gear_laws as its SHAPE keys (no cubic keywords): the
+    cubic law with xc_m = 0.2 m has k3 = k1 / (3 xc^2) (SPEC section 5: dF/dx doubles at x = xc) and its
+    linearisation at the reference returns Table 2's K; a key no law of the calibration has is refused."""
+    import inspect
+
+    from psd_reference.aircraft import static_strut_loads
+
+    assert not {"xc", "rebound_ratio"} & set(inspect.signature(calibrate_gear_laws).parameters)
+    ac = load_aircraft()
+    laws, stats = calibrate_gear_laws(ac, ROAD, SPEED_REF, shape={"xc_m": 0.2, "rebound_ratio": 3.0})
+    for key, i in (("nose", 0), ("main", 1)):
+        law = laws[key]
+        assert law.k3 == pytest.approx(law.k1 / (3 * 0.2**2), rel=1e-12)
+        assert law.Ce == pytest.approx(3.0 * law.Cc, rel=1e-12)
+        lin = law.linearised(stats[key]["sx_m"], stats[key]["su_mps"], 0.0, static_strut_loads(ac)[i])
+        assert lin[0] == pytest.approx(ac.strut_stiffness[i], rel=1e-9)
+        assert lin[1] == pytest.approx(ac.strut_damping[i], rel=1e-9)
+    assert stats["calibrated_from"]["xc_m"] == 0.2 and stats["calibrated_from"]["rebound_ratio"] == 3.0
+    with pytest.raises(ValueError, match=r"shape: 'xc' is no shape parameter of the laws calibrated \(cubic: "
+                                         r"xc_m, rebound_ratio\)"):
+        calibrate_gear_laws(ac, ROAD, SPEED_REF, shape={"xc": 0.2})
