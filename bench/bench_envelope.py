@@ -54,7 +54,7 @@ def single_run_times(matrix, sample: int):
     cache = {}
     for t in chosen:
         t0, c0 = time.perf_counter(), time.process_time()
-        ac, sc, exc = ev._case_inputs(t["spec"], t["settings"], cache)  # the profile, as taxisim run makes it
+        ac, sc, exc = ev._case_inputs(t["spec"], t["settings"], cache, t["aircraft"])  # the profile, as taxisim run makes it
         whole += time.perf_counter() - t0
         whole_cpu += time.process_time() - c0
         laws = gear_laws(ac)

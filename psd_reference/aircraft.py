@@ -491,6 +491,23 @@ def load_aircraft(name_or_path: str | Path = DEFAULT_AIRCRAFT, mass_case: str = 
                     **values)
 
 
+def study_aircraft(aircraft) -> Aircraft:
+    """The aircraft a study was given, in the one convention of every study (docs/ARCHITECTURE.md): a loaded
+    :class:`Aircraft`, at any mass case of its file (the study moves it with :meth:`Aircraft.at_mass_case`;
+    a worker process gets the object in its task). None: the default built-in aircraft at taxi mass.
+
+    Raises
+    ------
+    TypeError
+        Anything else (a name or a path: load it first with :func:`load_aircraft`, which checks the file).
+    """
+    if aircraft is None:
+        return load_aircraft()
+    if not isinstance(aircraft, Aircraft):
+        raise TypeError(f"a study takes a loaded Aircraft (psd_reference.aircraft.load_aircraft), got {aircraft!r}")
+    return aircraft
+
+
 def _shape_keys(nonlinear: dict) -> tuple:
     """The calibration-shape keys of the file's strut laws (the nose law's ``SHAPE``, then the main's)."""
     keys = []

@@ -283,3 +283,21 @@ def test_the_profile_reading_options_reach_the_reader(tmp_path):
                          ({"despike": "yes"}, r"'profile_reading.despike': expected true or false")):
         with pytest.raises(ev.MatrixError, match=message):
             ev.Matrix.from_dict({"profiles": [str(messy)], "profile_reading": bad}, "test")
+
+
+def test_the_matrix_aircraft_is_loaded_once_and_carried_by_the_tasks(monkeypatch):
+    """The aircraft the matrix names is read once, when the tasks are made; a case's inputs come from the
+    task's object at the case's mass case (the loader fails if a case reads the file)."""
+    import psd_reference.aircraft as A
+
+    m = ev.Matrix.from_dict({"speeds_kmh": [60], "mass_cases": ["taxi", "landing"], "duration_s": DURATION}, "test")
+    reads = []
+    real = A.load_aircraft
+    monkeypatch.setattr(A, "load_aircraft", lambda *a, **k: reads.append(a) or real(*a, **k))
+    tasks = m.tasks()
+    assert len(reads) == 1 and len(tasks) == 2 and all(t["aircraft"] is tasks[0]["aircraft"] for t in tasks)
+    monkeypatch.setattr(A, "load_aircraft", lambda *a, **k: pytest.fail("a case read the aircraft file"))
+    cache = {}
+    for t in tasks:
+        ac, _, _ = ev._case_inputs(t["spec"], t["settings"], cache, t["aircraft"])
+        assert ac == real("b737-800", t["spec"]["mass_case"])

@@ -212,7 +212,7 @@ def test_nonlinear_monte_carlo_scales_the_toy_laws(calibrated, tmp_path):
     assert scaled[0] == ToyStrut(k=base[0].k * 1.1, cc=base[0].cc, ce=base[0].ce)
     assert scaled[1] == ToyStrut(k=base[1].k, cc=base[1].cc * 0.9, ce=base[1].ce * 0.9)
     s = nl.NonlinearStudy(samples=2, seed=1, cases=("Kn",),
-                          run={**nl.DEFAULT_RUN, "aircraft": str(calibrated), "duration_s": 11.0})
+                          run={**nl.DEFAULT_RUN, "duration_s": 11.0}, aircraft=ac)
     one = nl.run_nonlinear_study(s, nl.run_sample, tmp_path / "one.jsonl")
     two = nl.run_nonlinear_study(s, nl.run_sample, tmp_path / "two.jsonl", batch_fn=nl.run_sample_batch,
                                  batch_size=2)

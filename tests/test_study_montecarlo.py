@@ -313,3 +313,29 @@ def test_per_sample_linearisation_follows_the_nonlinear_study_of_the_nose_damper
                   f"fixed {fixed:.4f} ({fixed / nt[r] - 1:+.1%})")
         assert abs(per / nt[r] - 1) <= 0.10, (r, per, nt[r])
         assert fixed / nt[r] - 1 > 0.25, (r, fixed, nt[r])
+
+
+def test_the_study_aircraft_travels_in_the_tasks_and_no_worker_reads_a_file(monkeypatch):
+    """One convention (docs/ARCHITECTURE.md): the study takes a loaded Aircraft; each task carries it; a
+    sample's inputs come from that object at the run's mass case, with no file read (the loader is made to
+    fail here); the results file names it as before (the built-in's name)."""
+    from pathlib import Path
+
+    import psd_reference.aircraft as A
+
+    toy = A.load_aircraft(Path(__file__).parent / "data" / "toy-aircraft.toml", "taxi")
+    s = nl.NonlinearStudy(samples=2, seed=1, cases=("Ms",), run={**nl.DEFAULT_RUN, "mass_case": "landing",
+                                                                 "duration_s": 12.0}, aircraft=toy)
+    task = s.task("Ms", 0)
+    assert task["aircraft"] is toy
+    monkeypatch.setattr(A, "load_aircraft", lambda *a, **k: pytest.fail("a sample read the aircraft file"))
+    _, ac, _, _, _ = nl._sample_inputs(task)
+    assert ac.Ms == pytest.approx(toy.mass_cases["landing"] * task["factors"]["Ms"], rel=1e-15)
+    assert ac.a == toy.a and ac.source == toy.source
+    assert s.header()["run"]["aircraft"] == toy.source
+    monkeypatch.undo()
+    assert nl.NonlinearStudy(samples=2).header()["run"]["aircraft"] == "b737-800"
+    with pytest.raises(TypeError, match="a study takes a loaded Aircraft"):
+        nl.NonlinearStudy(samples=2, aircraft="b737-800")
+    with pytest.raises(nl.InputError, match=r"run\['aircraft'\]"):
+        nl.NonlinearStudy(samples=2, run={"aircraft": "b737-800"})

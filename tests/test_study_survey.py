@@ -132,12 +132,14 @@ def test_each_main_rides_its_own_side(tmp_path):
     of its pair and differs from the one with the mains swapped."""
     from pathlib import Path
 
+    from psd_reference.aircraft import load_aircraft
+
     src = (Path(__file__).parent / "data" / "toy-aircraft.toml").read_text()
     toml = tmp_path / "asym.toml"
     toml.write_text(src.replace("a = 2.86              # left", "a = 2.5               # left")
                     .replace("b = 2.86              # right", "b = 3.2               # right"))
     lines = survey_lines(length=300.0)
-    res = assess_survey(survey_from_profiles(lines, OFFSETS), speeds_kmh=[80], aircraft=str(toml))
+    res = assess_survey(survey_from_profiles(lines, OFFSETS), speeds_kmh=[80], aircraft=load_aircraft(toml))
     # pairs 6 m apart, 0.3 m off a + b = 5.7 m: centred at ((-1.5 + 2.5) + (4.5 - 3.2)) / 2 = +1.15 m (first:
     # nearer the runway centreline) and ((-4.5 + 2.5) + (1.5 - 3.2)) / 2 = -1.85 m
     assert [p["centre_m"] for p in res.passes] == pytest.approx([1.15, -1.85])
@@ -147,7 +149,7 @@ def test_each_main_rides_its_own_side(tmp_path):
 
     def alone(nose, right, left):
         prof = Profile(x=x, tracks=np.vstack([lines[k].tracks[0] for k in (nose, right, left)]), y_offsets=[0, 1, -1])
-        return A.assess(prof, speeds_kmh=[80], aircraft=str(toml)).sections["psa_peak_g"]
+        return A.assess(prof, speeds_kmh=[80], aircraft=load_aircraft(toml)).sections["psa_peak_g"]
 
     right_way, swapped = alone(1, 2, 0), alone(1, 0, 2)
     np.testing.assert_allclose(res.pass_peaks["psa_peak_g"][:, 1], right_way, rtol=1e-9)

@@ -288,6 +288,7 @@ def _fake_nonlinear(scale=1.0, speed_kmh=100.0, sim_factor=None):
 
 
 def test_mean_stroke_check_reproduces_the_linearisation_in_its_band_and_widens_it():
+    from psd_reference.aircraft import DEFAULT_AIRCRAFT, load_aircraft
     from psd_reference.statlin import mean_stroke
     res, lin = _fake_nonlinear()
     chk = validation.mean_stroke_check(res)
@@ -299,7 +300,7 @@ def test_mean_stroke_check_reproduces_the_linearisation_in_its_band_and_widens_i
         # convergence tolerance) and so its own mean stroke
         assert c["su_mps"]["pem"] == pytest.approx(lin.su[i], rel=1e-5)
         assert c["sx_m"]["pem"] == pytest.approx(lin.sx[i], rel=1e-5)
-        law = validation.load_aircraft(validation.DEFAULT_AIRCRAFT, "taxi").gear_law(g)
+        law = load_aircraft(DEFAULT_AIRCRAFT, "taxi").gear_law(g)
         assert mean_stroke(law, c["sx_m"]["pem"], c["su_mps"]["pem"]) == pytest.approx(lin.mu[i], rel=1e-4)
         # a wider band holds more stroke-rate variance, and the asymmetric damper then sinks the strut more
         assert c["su_mps"]["wide"] >= c["su_mps"]["pem"] and c["predicted_m"]["wide"] >= c["predicted_m"]["pem"]

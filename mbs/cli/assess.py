@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from . import command_help
-from .common import RunFailure, UsageError
+from .common import RunFailure, UsageError, load_aircraft_arg
 from .options import (
     add_aircraft,
     add_engine,
@@ -235,7 +235,7 @@ def run_assess(args) -> int:
     options = dict(segment_m=args.segment, speeds_kmh=args.speeds if args.speeds is not None else
                    _default_speeds(), takeoff=args.takeoff, landing=args.landing,
                    start_station_m=args.start_station, touchdown_station_m=args.touchdown_station,
-                   aircraft=args.aircraft, engine=args.engine, bump_criteria=criteria,
+                   aircraft=load_aircraft_arg(args.aircraft), engine=args.engine, bump_criteria=criteria,
                    highpass_m=args.highpass or None, contact_length_m=args.tyre_envelope, track=args.track,
                    straightedge_mode=args.straightedge_mode, straightedge_user=user,
                    iri_limit_m_per_km=args.iri_limit, iri_method=args.iri_method, criteria=args.criteria)
@@ -383,7 +383,7 @@ def run_survey(args) -> int:
         res = assess_survey(survey, segment_m=args.segment, speeds_kmh=args.speeds if args.speeds is not None else
                             _default_speeds(), takeoff=args.takeoff, landing=args.landing,
                             start_station_m=args.start_station, touchdown_station_m=args.touchdown_station,
-                            aircraft=args.aircraft, engine=args.engine, bump_criteria=criteria,
+                            aircraft=load_aircraft_arg(args.aircraft), engine=args.engine, bump_criteria=criteria,
                             highpass_m=args.highpass or None, contact_length_m=args.tyre_envelope,
                             straightedge_mode=args.straightedge_mode, straightedge_user=user,
                             iri_limit_m_per_km=args.iri_limit, iri_method=args.iri_method, criteria=args.criteria,

@@ -234,10 +234,10 @@ def _interrupted(exc, nl, study, samples_path: Path) -> int:
 def _run_nonlinear(args, ac) -> int:
     from ..studies import montecarlo as nl
 
-    run = {**nl.DEFAULT_RUN, "aircraft": args.aircraft, "mass_case": args.mass, "speed_mps": args.speed * KMH,
+    run = {**nl.DEFAULT_RUN, "mass_case": args.mass, "speed_mps": args.speed * KMH,
            "pavement": args.pavement, "duration_s": args.duration, "engine": args.engine}
     study = nl.NonlinearStudy(samples=args.samples, seed=args.seed, cases=tuple(args.groups or GROUPS),
-                              cov=args.cov, profile=args.profile, run=run)
+                              cov=args.cov, profile=args.profile, run=run, aircraft=ac)
     client, executor = _executor_for(args)
     out = Path(args.out)
     samples_path = out / SAMPLES_FILE

@@ -55,7 +55,7 @@ from profiles import indices
 from profiles.errors import InputError
 from profiles.profile_io import Profile
 from profiles.synthesis import DEFAULT_BAND
-from psd_reference.aircraft import DEFAULT_AIRCRAFT, KMH, G
+from psd_reference.aircraft import KMH, G
 from psd_reference.laws import NONLINEAR
 from psd_reference.pem import DEFAULT_BAND_HZ
 
@@ -770,7 +770,7 @@ def _rank(sections: dict, criteria: dict) -> tuple:
 
 def assess(profile: Profile, *, segment_m: float = DEFAULT_SEGMENT_M, speeds_kmh=DEFAULT_SPEEDS_KMH,
            takeoff: bool = False, landing: bool = False, start_station_m: float | None = None,
-           touchdown_station_m: float | None = None, aircraft=DEFAULT_AIRCRAFT, engine: str = "fast",
+           touchdown_station_m: float | None = None, aircraft=None, engine: str = "fast",
            bump_criteria="boeing", highpass_m: float | None = DEFAULT_HIGHPASS_M, contact_length_m: float | None = None,
            track: int = 0, straightedge_mode: str = DEFAULT_STRAIGHTEDGE_MODE, straightedge_user=None,
            iri_limit_m_per_km: float | None = None, band=DEFAULT_BAND_HZ, keep_responses: bool = False,
@@ -789,8 +789,9 @@ def assess(profile: Profile, *, segment_m: float = DEFAULT_SEGMENT_M, speeds_kmh
     takeoff, landing : bool
         Also replay a takeoff roll from brake release at ``start_station_m`` and a landing roll from
         touchdown at ``touchdown_station_m`` (default: the first station; the main gear's station).
-    aircraft : str or Path
-        Built-in aircraft name or TOML file (loaded at the taxi, takeoff and landing mass cases).
+    aircraft : psd_reference.aircraft.Aircraft, optional
+        The aircraft, loaded, at any mass case of its file: the runs use its taxi, takeoff and landing
+        cases (:meth:`~psd_reference.aircraft.Aircraft.at_mass_case`); default the built-in B737-800.
     engine : {"fast", "exudyn"}
         Time-domain engine (SPEC section 12).
     bump_criteria : "boeing", profiles.indices.BumpCriteria or None
@@ -834,12 +835,13 @@ def assess(profile: Profile, *, segment_m: float = DEFAULT_SEGMENT_M, speeds_kmh
     mbs.simulate.SimulationError
         A replay that failed.
     """
-    from psd_reference.aircraft import load_aircraft
+    from psd_reference.aircraft import study_aircraft
 
     from .. import simulate
     from ..gear import gear_laws
 
     say = progress or (lambda msg: None)
+    aircraft = study_aircraft(aircraft)
     t_all = time.perf_counter()
     if engine not in simulate.ENGINES:
         raise AssessInputError(f"engine: expected one of {', '.join(simulate.ENGINES)}, got {engine!r}")
@@ -854,8 +856,8 @@ def assess(profile: Profile, *, segment_m: float = DEFAULT_SEGMENT_M, speeds_kmh
     x0, x1, dx, nst = float(x[0]), float(x[-1]), profile.dx, x.size
     runs = plan_runs(speeds_kmh, takeoff, landing, start_station_m, touchdown_station_m, x0)
     seg, n_complete = check_inputs(profile, segment_m, runs, track, straightedge_user)
-    acs = {case: load_aircraft(aircraft, case) for case in sorted({r.mass_case for r in runs})}
-    ac_taxi = acs.get("taxi") or load_aircraft(aircraft, "taxi")
+    acs = {case: aircraft.at_mass_case(case) for case in sorted({r.mass_case for r in runs})}
+    ac_taxi = aircraft.at_mass_case("taxi")
     edges = section_edges(x0, x1, seg, dx)  # the remainder, if any, is the last section
     nsec = edges.size - 1
     remainder = float(edges[-1] - edges[-2]) if nsec > n_complete else 0.0
@@ -929,7 +931,7 @@ def assess(profile: Profile, *, segment_m: float = DEFAULT_SEGMENT_M, speeds_kmh
     summ["straightedge_mode"] = straightedge_mode
     if keep_responses:
         summ["_responses"] = responses
-    assumptions = _assumptions(ac_taxi, aircraft, acs, engine, band, contact_length_m, highpass_m, replay,
+    assumptions = _assumptions(ac_taxi, acs, engine, band, contact_length_m, highpass_m, replay,
                                profile_info, straightedge_mode, bump_criteria, iri_definition=summ["iri"]["definition"])
     timing["total_s"] = time.perf_counter() - t_all
     return AssessResult(sections=sections, stations=stations, runs=tuple(run_summaries), profile_info=profile_info,
@@ -937,13 +939,13 @@ def assess(profile: Profile, *, segment_m: float = DEFAULT_SEGMENT_M, speeds_kmh
                         timing={k: round(v, 3) for k, v in timing.items()})
 
 
-def _assumptions(ac, aircraft, acs, engine, band, contact_length_m, highpass_m, replay, info, mode, criteria,
+def _assumptions(ac, acs, engine, band, contact_length_m, highpass_m, replay, info, mode, criteria,
                  iri_definition) -> list:
     masses = ", ".join(f"{case} {a.Ms:,.0f} kg" for case, a in sorted(acs.items()))
     steps = replay.provenance.get("processing", [])
     ext = steps[-1] if steps else {}
     return [
-        f"Aircraft: {ac.name} from {getattr(ac, 'source_label', aircraft)} (mass cases used: {masses}); nonlinear "
+        f"Aircraft: {ac.name} from {ac.source_label} (mass cases used: {masses}); nonlinear "
         f"gear laws (struts that never pull on their spring, tyres that leave the ground; calibrated from the "
         f"file's strut and tyre values at its taxi mass); engine `{engine}` "
         + ("(compiled RK4, small-angle geometry, the same equations as the Exudyn model)." if engine == "fast"

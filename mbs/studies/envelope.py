@@ -462,8 +462,14 @@ class Matrix:
         return out
 
     def tasks(self) -> list:
+        """One task per case: its label, index, spec, the matrix's settings (JSON, the identity) and the
+        aircraft the matrix names, loaded here once (in this process: the tasks carry the object, a worker
+        never reads the file; docs/ARCHITECTURE.md)."""
+        from psd_reference.aircraft import load_aircraft
+
         settings = self.as_dict()
-        return [{"case": case_label(c), "index": i, "spec": c, "settings": settings}
+        ac = load_aircraft(self.aircraft)
+        return [{"case": case_label(c), "index": i, "spec": c, "settings": settings, "aircraft": ac}
                 for i, c in enumerate(self.cases())]
 
 
@@ -492,20 +498,20 @@ def _read_profile(path: str, reading: dict):
                         despike=bool(reading.get("despike", False)))
 
 
-def _case_inputs(case: dict, settings: dict, cache: dict):
+def _case_inputs(case: dict, settings: dict, cache: dict, aircraft):
     """(aircraft, scenario, excitation) of one case, built as ``taxisim run`` builds its run.
 
-    ``cache`` shares aircraft, profiles read and scenarios between the cases of one batch.
+    ``aircraft``: the matrix's, loaded (a task's ``"aircraft"``), at any mass case of its file; ``cache``
+    shares the aircraft at each mass case, profiles read and scenarios between the cases of one batch.
     """
     from profiles.psd_models import get_preset
-    from psd_reference.aircraft import load_aircraft
 
     from .. import excitation
 
     kind = SCENARIO_KINDS[case["scenario"]]
     ac_key = ("aircraft", settings["aircraft"], case["mass_case"])
     if ac_key not in cache:
-        cache[ac_key] = load_aircraft(settings["aircraft"], case["mass_case"])
+        cache[ac_key] = aircraft.at_mass_case(case["mass_case"])
     ac = cache[ac_key]
     sc_key = ("scenario", case["scenario"], case.get("speed_kmh"), case["mass_case"])
     if sc_key not in cache:
@@ -596,7 +602,7 @@ def run_case_batch(tasks: list) -> list:
     cache = {}
     specs = []
     for t in tasks:
-        ac, sc, exc = _case_inputs(t["spec"], t["settings"], cache)
+        ac, sc, exc = _case_inputs(t["spec"], t["settings"], cache, t["aircraft"])
         specs.append(simulate.RunSpec(ac, sc, exc, mode=t["settings"]["mode"]))
     # in a worker process of a pool (one per core) a case is one serial compiled call: numba's threads on
     # top of the workers would only oversubscribe the cores, and a batch of cases on distinct roads would
@@ -675,8 +681,9 @@ def check_matrix(matrix: Matrix) -> None:
     cases = matrix.cases()
     settings = matrix.as_dict()
     cache = {}
+    base = load_aircraft(matrix.aircraft)  # the file read once; each mass case from it
     for mc in sorted({c["mass_case"] for c in cases}):
-        ac = load_aircraft(matrix.aircraft, mc)
+        ac = base.at_mass_case(mc)
         if matrix.mode == NONLINEAR:
             from ..gear import gear_laws
             gear_laws(ac)

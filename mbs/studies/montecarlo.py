@@ -35,7 +35,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from profiles.errors import InputError
-from psd_reference.aircraft import DEFAULT_AIRCRAFT
 from psd_reference.laws import NONLINEAR
 from psd_reference.linear_model import response_key
 from psd_reference.montecarlo import (
@@ -92,7 +91,11 @@ class NonlinearStudy:
     cov, truncation : coefficient of variation [-] and truncation [sigma] of the parameter draws.
     profile : {"fixed", "per-sample"}
     run : dict
-        Settings passed to every run (speed_mps, pavement, duration_s, mode, aircraft, ...): JSON values.
+        Settings passed to every run (speed_mps, mass_case, pavement, duration_s, mode, engine): JSON values.
+    aircraft : psd_reference.aircraft.Aircraft, optional
+        The study's aircraft, loaded (any mass case of its file; the runs use ``run["mass_case"]``); default
+        the built-in B737-800. Every task carries the object (a worker never loads a file); the results
+        file's identity names it (``run["aircraft"]`` of :meth:`header`: the built-in name or the file).
     """
 
     samples: int
@@ -102,9 +105,15 @@ class NonlinearStudy:
     truncation: float = DEFAULT_TRUNCATION
     profile: str = "fixed"
     run: dict = field(default_factory=lambda: {"speed_mps": DEFAULT_SPEED})
+    aircraft: object = field(default=None, compare=False, repr=False)
 
     def __post_init__(self):
+        from psd_reference.aircraft import study_aircraft
+
         object.__setattr__(self, "cases", tuple(self.cases))
+        object.__setattr__(self, "aircraft", study_aircraft(self.aircraft))
+        if "aircraft" in self.run:
+            raise InputError("run['aircraft']: give the study's aircraft, loaded, as NonlinearStudy(aircraft=...)")
         if self.samples < 2:
             raise InputError(f"a Monte Carlo study needs at least 2 samples, got {self.samples}")
         if not isinstance(self.seed, (int, np.integer)) or self.seed < 0:
@@ -121,7 +130,7 @@ class NonlinearStudy:
         return {"format": "taxisim-mc-nonlinear", "version": FORMAT_VERSION, "samples": int(self.samples),
                 "seed": int(self.seed), "cases": list(self.cases), "cov_input": float(self.cov),
                 "truncation_sigma": float(self.truncation), "profile": self.profile,
-                "run": json.loads(json.dumps(self.run))}
+                "run": json.loads(json.dumps({**self.run, "aircraft": aircraft_label(self.aircraft)}))}
 
     def fixed_profile_seed(self) -> int:
         ss = np.random.SeedSequence(self.seed, spawn_key=(len(NL_CASES),))
@@ -136,7 +145,7 @@ class NonlinearStudy:
         own_seed = int(rng.integers(0, 2**32))
         seed = own_seed if (case == PROFILE or self.profile == "per-sample") else self.fixed_profile_seed()
         return {"case": case, "index": int(index), "factors": factors, "profile_seed": seed,
-                "run": dict(self.run)}
+                "run": dict(self.run), "aircraft": self.aircraft}
 
     def tasks(self) -> list:
         return [self.task(c, i) for c in self.cases for i in range(self.samples)]
@@ -282,9 +291,19 @@ def collect(study: NonlinearStudy, records: dict) -> NonlinearResult:
 
 # ------------------------------------------------------------------------------------- the Exudyn run
 #: defaults of a sample's run (SPEC section 10: 100 km/h on the default pavement; section 11: lead-in)
-DEFAULT_RUN = {"aircraft": DEFAULT_AIRCRAFT, "mass_case": "taxi", "speed_mps": DEFAULT_SPEED,
+DEFAULT_RUN = {"mass_case": "taxi", "speed_mps": DEFAULT_SPEED,
                "pavement": "asphalt-china", "duration_s": 70.0, "mode": NONLINEAR, "engine": "fast"}
 
+
+
+def aircraft_label(ac) -> str:
+    """The aircraft as a study's identity names it: a built-in file by its name, any other by its path."""
+    from pathlib import Path
+
+    from psd_reference.aircraft import DATA_DIR
+
+    p = Path(ac.source)
+    return p.stem if p.parent.resolve() == DATA_DIR.resolve() and p.suffix == ".toml" else ac.source
 
 
 def apply_factors(ac, factors: dict):
@@ -322,19 +341,16 @@ def _sample_inputs(task: dict, cache: dict | None = None):
     :func:`mbs.simulate.run_batch` sets up one road per profile.
     """
     from profiles.psd_models import get_preset
-    from psd_reference.aircraft import load_aircraft
 
     from .. import excitation, scenarios
 
     run = {**DEFAULT_RUN, **task["run"]}
     cache = {} if cache is None else cache
-    ac_key = ("aircraft", str(run["aircraft"]), run["mass_case"])  # the file is read once per batch
-    base = cache.get(ac_key)
-    if base is None:
-        base = cache[ac_key] = load_aircraft(run["aircraft"], run["mass_case"])
+    base = task["aircraft"].at_mass_case(run["mass_case"])  # the study's aircraft, carried by the task
     ac = apply_factors(base, task["factors"])
     laws = scaled_gear_laws(base, task["factors"]) if run["mode"] == NONLINEAR else None
-    sc_key = ("scenario", float(run["speed_mps"]), float(run["duration_s"]), run["mass_case"], run["aircraft"])
+    sc_key = ("scenario", float(run["speed_mps"]), float(run["duration_s"]), run["mass_case"],
+              aircraft_label(task["aircraft"]))
     scenario = cache.get(sc_key)
     if scenario is None:
         scenario = cache[sc_key] = scenarios.taxi(float(run["speed_mps"]), duration=float(run["duration_s"]),
@@ -447,11 +463,10 @@ def pem_beside(result: NonlinearResult, ac=None, linearisations=None) -> dict:
     ``per-sample``: the scaled nonlinear laws re-linearised per sample, SPEC section 7), so that the CoVs
     differ only by the model, not by the draws. Returns ``{linearisation: SameDrawsResult}``.
     """
-    from psd_reference.aircraft import load_aircraft
     from psd_reference.montecarlo import LINEARISATIONS, check_linearisation, factor_variances
 
     run = {**DEFAULT_RUN, **result.study.run}
-    ac = ac or load_aircraft(run["aircraft"], run["mass_case"])
+    ac = ac or result.study.aircraft.at_mass_case(run["mass_case"])
     cases = tuple(c for c in result.cases if c != PROFILE)
     out = {}
     for lin in linearisations or LINEARISATIONS:

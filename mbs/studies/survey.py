@@ -30,7 +30,6 @@ from profiles import errors as checks
 from profiles import indices
 from profiles.profile_io import Profile
 from profiles.survey import Survey
-from psd_reference.aircraft import DEFAULT_AIRCRAFT
 from psd_reference.laws import NONLINEAR
 from psd_reference.pem import DEFAULT_BAND_HZ
 
@@ -181,7 +180,7 @@ def _index_criteria(criteria: dict) -> dict:
 
 def assess_survey(survey: Survey, *, segment_m: float = A.DEFAULT_SEGMENT_M, speeds_kmh=A.DEFAULT_SPEEDS_KMH,
                   takeoff: bool = False, landing: bool = False, start_station_m: float | None = None,
-                  touchdown_station_m: float | None = None, aircraft=DEFAULT_AIRCRAFT, engine: str = "fast",
+                  touchdown_station_m: float | None = None, aircraft=None, engine: str = "fast",
                   bump_criteria="boeing", highpass_m: float | None = A.DEFAULT_HIGHPASS_M,
                   contact_length_m: float | None = None, straightedge_mode: str = A.DEFAULT_STRAIGHTEDGE_MODE,
                   straightedge_user=None, iri_limit_m_per_km: float | None = None, band=DEFAULT_BAND_HZ,
@@ -210,11 +209,12 @@ def assess_survey(survey: Survey, *, segment_m: float = A.DEFAULT_SEGMENT_M, spe
     mbs.simulate.SimulationError
         A replay that failed.
     """
-    from psd_reference.aircraft import load_aircraft
+    from psd_reference.aircraft import study_aircraft
 
     from .. import simulate
 
     say = progress or (lambda msg: None)
+    aircraft = study_aircraft(aircraft)
     t_all = time.perf_counter()
     if engine not in simulate.ENGINES:
         raise A.AssessInputError(f"engine: expected one of {', '.join(simulate.ENGINES)}, got {engine!r}")
@@ -230,8 +230,8 @@ def assess_survey(survey: Survey, *, segment_m: float = A.DEFAULT_SEGMENT_M, spe
     x0, x1, dx, nst = float(x[0]), float(x[-1]), survey.dx, x.size
     runs = A.plan_runs(speeds_kmh, takeoff, landing, start_station_m, touchdown_station_m, x0)
     seg, n_complete = A.check_inputs(survey.line_profile(0), segment_m, runs, 0, straightedge_user)
-    acs = {case: load_aircraft(aircraft, case) for case in sorted({r.mass_case for r in runs})}
-    ac_taxi = acs.get("taxi") or load_aircraft(aircraft, "taxi")
+    acs = {case: aircraft.at_mass_case(case) for case in sorted({r.mass_case for r in runs})}
+    ac_taxi = aircraft.at_mass_case("taxi")
     passes = pair_lines(survey.offsets_m, ac_taxi.a, ac_taxi.b, pair_tolerance_m)
     edges = A.section_edges(x0, x1, seg, dx)
     nsec, nl = edges.size - 1, survey.n_lines
@@ -384,7 +384,7 @@ def assess_survey(survey: Survey, *, segment_m: float = A.DEFAULT_SEGMENT_M, spe
         f"{ac_taxi.a + ac_taxi.b:g} m from the aircraft file's [geometry]). Each pass replays the runs on its "
         "three lines (nose, right main, left main); the responses per section are the worst over passes and runs.",
     ]
-    base = A._assumptions(ac_taxi, aircraft, acs, engine, band, contact_length_m, highpass_m,
+    base = A._assumptions(ac_taxi, acs, engine, band, contact_length_m, highpass_m,
                           A.replay_profile(survey.line_profile(0), highpass_m, *A.replay_extension(ac_taxi)),
                           {**info, "index_track": 0}, straightedge_mode, bump_criteria, summ["iri"]["definition"])
     assumptions += [a for a in base if not a.startswith("Indices on track")]
@@ -443,8 +443,6 @@ def _survey_report(res: SurveyResult, n_ranked: int) -> str:
 def _survey_task(task: dict) -> dict:
     """One task of :func:`assess_survey` (module level, for worker processes): the indices of a line, or the
     replays of a pass on its three lines (nose, right main, left main)."""
-    from psd_reference.aircraft import load_aircraft
-
     from .. import simulate
     from ..gear import gear_laws
 
@@ -456,7 +454,7 @@ def _survey_task(task: dict) -> dict:
                                           task["straightedge_user"], task["iri_method"])
         return {"sections": sec, "stations": st, "summaries": summ, "seconds": time.perf_counter() - t0}
     runs = task["runs"]
-    acs = {case: load_aircraft(task["aircraft"], case) for case in sorted({r.mass_case for r in runs} | {"taxi"})}
+    acs = {case: task["aircraft"].at_mass_case(case) for case in sorted({r.mass_case for r in runs} | {"taxi"})}
     laws = gear_laws(acs["taxi"])  # calibrated at the file's taxi mass whatever the mass case (SPEC section 5)
     prof = Profile(x=x, tracks=task["tracks"], y_offsets=task["y"],
                    provenance={"source": f"survey pass {task['pass'].name}", "pass": task["pass_dict"]})

@@ -29,7 +29,7 @@ import scipy  # submodules load on first use (scipy's lazy loading): the CLI sta
 from profiles.estimation import chi2_band
 from profiles.psd_models import ScaledPSD, get_preset
 from profiles.synthesis import DEFAULT_BAND
-from psd_reference.aircraft import DEFAULT_AIRCRAFT, KMH, load_aircraft
+from psd_reference.aircraft import KMH, study_aircraft
 from psd_reference.laws import LINEAR, NONLINEAR
 from psd_reference.linear_model import MAIN_RESPONSES, response_key
 from psd_reference.pem import DEFAULT_BAND_HZ, band_variance, pem_response
@@ -110,13 +110,13 @@ def ensemble_welch(records: list, fs: float) -> WelchEstimate:
 
 
 def linear_condition(pavement: str, speed_kmh: float, coherence: str, duration: float, seeds,
-                     aircraft: str = DEFAULT_AIRCRAFT, engine: str = "exudyn") -> dict:
+                     aircraft=None, engine: str = "exudyn") -> dict:
     """Linear Exudyn vs PEM at one condition: per response fraction in band and variance check.
 
     Returns a JSON-ready dict with, per response of MAIN_RESPONSES, ``fraction_in_band``,
     ``variance_ratio``, ``variance_interval`` and ``variance_inside``, plus the spectra for plotting.
     """
-    ac = load_aircraft(aircraft, "taxi")
+    ac = study_aircraft(aircraft).at_mass_case("taxi")
     model = get_preset(pavement)
     speed = speed_kmh * KMH
     names = [response_key(k) for k in MAIN_RESPONSES]
@@ -149,9 +149,9 @@ def linear_condition(pavement: str, speed_kmh: float, coherence: str, duration: 
 
 
 def nonlinear_condition(scale: float, speed_kmh: float, duration: float, seeds, pavement: str = "asphalt-china",
-                        aircraft: str = DEFAULT_AIRCRAFT, engine: str = "exudyn") -> dict:
+                        aircraft=None, engine: str = "exudyn") -> dict:
     """Nonlinear Exudyn vs the statistically linearised PEM at one roughness scale and speed."""
-    ac = load_aircraft(aircraft, "taxi")
+    ac = study_aircraft(aircraft).at_mass_case("taxi")
     model = ScaledPSD(get_preset(pavement), scale)
     speed = speed_kmh * KMH
     names = [response_key(k) for k in MAIN_RESPONSES]
@@ -197,17 +197,21 @@ def _job(job: tuple):
     return kind, args, (linear_condition(*args) if kind == "linear" else nonlinear_condition(*args))
 
 
-def run_plan(plan: Plan, workers: int = 1, progress=None) -> dict:
+def run_plan(plan: Plan, workers: int = 1, progress=None, aircraft=None) -> dict:
     """Run every condition of a plan (over ``workers`` processes); returns the JSON-ready results.
+
+    ``aircraft``: a loaded Aircraft (default the built-in B737-800), run at its file's taxi mass; each job
+    carries the object.
 
     ``progress`` is called with each finished condition (a tqdm ``update``-style callable). Dispatch:
     :func:`mbs.studies.runner.run_tasks` (results in plan order whatever the workers).
     """
     import multiprocessing as mp
 
-    jobs = [("linear", (p, v, c, plan.linear_duration_s, plan.seeds, DEFAULT_AIRCRAFT, plan.engine))
+    ac = study_aircraft(aircraft).at_mass_case("taxi")
+    jobs = [("linear", (p, v, c, plan.linear_duration_s, plan.seeds, ac, plan.engine))
             for p, v, c in plan.linear]
-    jobs += [("nonlinear", (s, v, plan.nonlinear_duration_s, plan.seeds, plan.nonlinear_pavement, DEFAULT_AIRCRAFT,
+    jobs += [("nonlinear", (s, v, plan.nonlinear_duration_s, plan.seeds, plan.nonlinear_pavement, ac,
                             plan.engine)) for s, v in plan.nonlinear]
     ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
     done = run_tasks(_job, jobs, workers=workers, progress=progress, mp_context=ctx)
@@ -233,7 +237,7 @@ def percent_text(fraction: float) -> str:
     return f"{math.floor(1000.0 * fraction + 1e-9) / 10.0:.1f} %"
 
 
-def mean_stroke_check(res: dict, aircraft: str = DEFAULT_AIRCRAFT, wide_band=MEAN_STROKE_WIDE_BAND_HZ,
+def mean_stroke_check(res: dict, aircraft=None, wide_band=MEAN_STROKE_WIDE_BAND_HZ,
                       df: float = MEAN_STROKE_DF_HZ) -> dict:
     """The mean strut stroke of SPEC section 7 with the strut statistics over wider bands (issue 13).
 
@@ -261,7 +265,7 @@ def mean_stroke_check(res: dict, aircraft: str = DEFAULT_AIRCRAFT, wide_band=MEA
     """
     from psd_reference.statlin import GEAR_NAMES, mean_stroke, strut_statistics
 
-    ac = load_aircraft(aircraft, "taxi")
+    ac = study_aircraft(aircraft).at_mass_case("taxi")
     model = ScaledPSD(get_preset(res["pavement"]), res["roughness_scale"])
     speed = res["speed_kmh"] * KMH
     K = [res["statlin"]["K_eq"][g] for g in GEAR_NAMES]
