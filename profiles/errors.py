@@ -7,7 +7,8 @@ exit status 2 with a one-line message; any other exception is an internal error 
 
 Subclasses: ``profiles.profile_io.ProfileFormatError`` and ``ProfileLengthError``,
 ``ProfileUnitError``, ``psd_reference.aircraft.ParameterError``, ``mbs.excitation.ProfileTooShortError``,
-``mbs.studies.montecarlo.StudyMismatch`` and ``ResultsFileError``, ``mbs.cli.common.UsageError``.
+``mbs.studies.montecarlo.StudyMismatch`` and ``ResultsFileError``, ``mbs.studies.run.RunInputError``,
+``mbs.studies.assess.AssessInputError``, ``mbs.cli.common.UsageError``.
 
 :func:`positive_number` is the one parse-and-check of a positive parameter given in Python. :func:`positive`,
 :func:`at_most` and :func:`choice` are the checks worded for a named option (``--duration must be positive
