@@ -256,8 +256,9 @@ def run_extent(spec: RunSpec, ac, duration_s: float, speed_from_mps: float, spee
     """What a replay covered and why it ends there: speeds in time order and one sentence for the labels.
 
     A taxi runs at its speed until the mains are :data:`RUN_OUT_M` past the last station. A roll (SPEC
-    section 9: takeoff from rest to 2500 m, landing from 220 km/h to 1 m/s) is cut there too when the
-    profile ends first: it then covers only the first part of the roll, and the label says so.
+    section 9, from the aircraft file; b737-800: takeoff from rest to 2500 m, landing from 220 km/h to 1 m/s) is
+    cut there too when the profile ends first: it then covers only the first part of the roll, and the label
+    says so.
 
     Returns
     -------
@@ -887,6 +888,35 @@ def assess(profile: Profile, *, segment_m: float = DEFAULT_SEGMENT_M, speeds_kmh
                         timing={k: round(v, 3) for k, v in timing.items()})
 
 
+def _rolls_sentence(acs: dict) -> str:
+    """The takeoff and landing rolls the replays used, from the aircraft file's [rolls] and [aero] (SPEC section 9).
+
+    ``acs`` maps mass case -> aircraft as the replays loaded it; a roll not replayed is not described.
+    """
+    from psd_reference.nonstationary import roll
+
+    from ..scenarios import LANDING_END_SPEED
+
+    parts = []
+    if "takeoff" in acs:
+        run = roll("takeoff", acs["takeoff"])
+        parts.append(f"Takeoff: from rest with the main gear at the start station, +{run.accel_mps2:g} m/s^2, lift "
+                     f"CL {run.lift_coefficient:g}, to {run.length_m:g} m.")
+    if "landing" in acs:
+        run = roll("landing", acs["landing"])
+        parts.append(f"Landing: from {run.v0_mps / KMH:.0f} km/h with the main gear at the touchdown station, "
+                     f"{run.accel_mps2:g} m/s^2, CL {run.lift_coefficient:g}, starting in static equilibrium under "
+                     f"that lift (no sink rate, no touchdown impact), to {LANDING_END_SPEED:g} m/s.")
+    if not parts:
+        return "Rolls: none replayed (constant-speed taxi runs only)."
+    name = next(iter(acs.values())).name
+    return (" ".join(parts) + f" The rolls and lift coefficients are {name}'s aircraft file's [rolls] and [aero] "
+            "(b737-800: the rolls of Hou et al. 2023, Appl. Sci. 13, 7386; its lift coefficients are taxisim's "
+            f"assumption). A roll is cut when the mains are {RUN_OUT_M:g} m past the last station: on a profile "
+            "shorter than the roll only its first part is analysed, and Runs above gives the speeds covered and "
+            "the cut.")
+
+
 def _assumptions(ac, aircraft, acs, engine, band, contact_length_m, highpass_m, replay, info, mode, criteria,
                  iri_definition) -> list:
     masses = ", ".join(f"{case} {a.Ms:,.0f} kg" for case, a in sorted(acs.items()))
@@ -916,12 +946,7 @@ def _assumptions(ac, aircraft, acs, engine, band, contact_length_m, highpass_m, 
         "edge transients fall on the extensions, whose outer ends are then made level. Taxi runs start with "
         "every wheel on the level start of the run-up in static equilibrium (the exact steady state at constant "
         f"speed), settle over the run-up, and end with the mains {RUN_OUT_M:g} m past the last station.",
-        ("Takeoff: from rest with the main gear at the start station, +1.04 m/s^2, lift CL 0.4, to 2500 m. "
-        "Landing: from 220 km/h with the main gear at the touchdown station, -1.86 m/s^2, CL 0.1, starting in "
-        "static equilibrium under that lift (no sink rate, no touchdown impact), to 1 m/s (the rolls of Hou et al. "
-        "2023, Appl. Sci. 13, 7386; the lift coefficients are taxisim's assumption). A roll is cut when the mains "
-        f"are {RUN_OUT_M:g} m past the last station: on a profile shorter than the roll only its first part is "
-        "analysed, and Runs above gives the speeds covered and the cut."),
+        _rolls_sentence(acs),
         f"Indices on track {info['index_track']} of the profile as read"
         + (f" (processing: {', '.join(s.get('step', '?') for s in info['processing_as_read'])})"
            if info["processing_as_read"] else "")
