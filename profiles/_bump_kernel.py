@@ -27,20 +27,15 @@ def _bound(x, z, xs, zs, s, ja, jb, rmax, rmin):  # pragma: no cover - compiled
 
 @numba.njit(cache=True)
 def _range(x, z, xs, zs, zei, Ls, s, lo, hi, B, rmax, rmin, best, kbest, dbest):  # pragma: no cover - compiled
-    """Stations lo..hi-1: partial blocks scanned, whole blocks of B scanned only if their bound reaches best."""
-    k0, k1 = (lo + B - 1) // B, hi // B
-    if k1 <= k0:
-        for j in range(lo, hi):
+    """Stations lo..hi-1, block by block of B: the part of a block inside lo..hi-1 (the whole block or a
+    piece of it) is scanned only if the whole block's bound reaches best (a bound of the block bounds any
+    piece of it); a block past the last whole one (no bound) is scanned."""
+    nb = rmax.size
+    for k in range(lo // B, (hi - 1) // B + 1):
+        if k < nb and _bound(x, z, xs, zs, s, k * B, k * B + B - 1, rmax[k], rmin[k]) < best:
+            continue
+        for j in range(max(lo, k * B), min(hi, k * B + B)):
             best, kbest, dbest = _upd(x, z, xs, zs, zei, Ls, j, best, kbest, dbest)
-        return best, kbest, dbest
-    for j in range(lo, k0 * B):
-        best, kbest, dbest = _upd(x, z, xs, zs, zei, Ls, j, best, kbest, dbest)
-    for j in range(k1 * B, hi):
-        best, kbest, dbest = _upd(x, z, xs, zs, zei, Ls, j, best, kbest, dbest)
-    for k in range(k0, k1):
-        if _bound(x, z, xs, zs, s, k * B, k * B + B - 1, rmax[k], rmin[k]) >= best:
-            for j in range(k * B, k * B + B):
-                best, kbest, dbest = _upd(x, z, xs, zs, zei, Ls, j, best, kbest, dbest)
     return best, kbest, dbest
 
 
@@ -62,36 +57,52 @@ def bump_kernel(x, z, Ls, ends, ze, e, dev, loc, blen, lev1, lev2, B):  # pragma
     line minus the chord (linear, so extreme at the block's ends) plus the residual, so it lies between
     the end values plus the smallest and plus the largest residual; a rounding margin (1e-11 of the
     elevations, far above the rounding of a deviation) is added. A skipped block holds no station that
-    could be the largest or tie with it.
+    could be the largest or tie with it. The previous start's station is tried first (when it is inside
+    the window): the chord moves little from one start to the next, so it is usually the answer or close
+    to it, and its deviation lets the bounds skip nearly every block. The order in which stations are
+    tried does not change the answer: the largest |deviation| wins and, on a tie, the earlier station.
     """
     r1max, r1min, j1max, j1min = lev1
     r2max, r2min, j2max, j2min = lev2
     B2 = B * B
+    khint = -1
     for i in range(ends.size):
         xs, zs, zei = x[i], z[i], ze[i]
         lo, hi = i + 1, e[i]
         best, kbest, dbest = -1.0, -1, 0.0
         s = (zei - zs) / Ls
+        if lo <= khint < hi:  # the previous start's station: usually this window's too, a tight lower bound
+            best, kbest, dbest = _upd(x, z, xs, zs, zei, Ls, khint, best, kbest, dbest)
         K0, K1 = (lo + B2 - 1) // B2, hi // B2
         k0, k1 = (lo + B - 1) // B, hi // B
         if K1 - K0 >= 1:
-            for K in range(K0, K1):
+            for K in range(K0, K1 if kbest < 0 else K0):  # no hint: the superblocks' extremes as lower bound
                 best, kbest, dbest = _upd(x, z, xs, zs, zei, Ls, j2max[K], best, kbest, dbest)
                 best, kbest, dbest = _upd(x, z, xs, zs, zei, Ls, j2min[K], best, kbest, dbest)
-            best, kbest, dbest = _range(x, z, xs, zs, zei, Ls, s, lo, K0 * B2, B, r1max, r1min, best, kbest, dbest)
-            best, kbest, dbest = _range(x, z, xs, zs, zei, Ls, s, K1 * B2, hi, B, r1max, r1min, best, kbest, dbest)
+            # the pieces of superblocks K0 - 1 and K1 at the window's ends, if their superblock's bound reaches
+            if K0 * B2 > lo and _bound(x, z, xs, zs, s, (K0 - 1) * B2, K0 * B2 - 1, r2max[K0 - 1],
+                                       r2min[K0 - 1]) >= best:
+                best, kbest, dbest = _range(x, z, xs, zs, zei, Ls, s, lo, K0 * B2, B, r1max, r1min, best, kbest,
+                                            dbest)
+            if hi > K1 * B2 and (K1 >= r2max.size or _bound(x, z, xs, zs, s, K1 * B2, K1 * B2 + B2 - 1, r2max[K1],
+                                                            r2min[K1]) >= best):
+                best, kbest, dbest = _range(x, z, xs, zs, zei, Ls, s, K1 * B2, hi, B, r1max, r1min, best, kbest,
+                                            dbest)
             for K in range(K0, K1):
                 if _bound(x, z, xs, zs, s, K * B2, K * B2 + B2 - 1, r2max[K], r2min[K]) >= best:
                     best, kbest, dbest = _range(x, z, xs, zs, zei, Ls, s, K * B2, K * B2 + B2, B, r1max, r1min,
                                                 best, kbest, dbest)
         elif k1 - k0 >= 4:
-            for k in range(k0, k1):
+            for k in range(k0, k1 if kbest < 0 else k0):
                 best, kbest, dbest = _upd(x, z, xs, zs, zei, Ls, j1max[k], best, kbest, dbest)
                 best, kbest, dbest = _upd(x, z, xs, zs, zei, Ls, j1min[k], best, kbest, dbest)
+            best, kbest, dbest = _range(x, z, xs, zs, zei, Ls, s, lo, hi, B, r1max, r1min, best, kbest, dbest)
+        elif hi - lo >= 2 * B:
             best, kbest, dbest = _range(x, z, xs, zs, zei, Ls, s, lo, hi, B, r1max, r1min, best, kbest, dbest)
         else:
             for j in range(lo, hi):
                 best, kbest, dbest = _upd(x, z, xs, zs, zei, Ls, j, best, kbest, dbest)
+        khint = kbest
         if kbest < 0:
             dev[i] = 0.0
         else:

@@ -726,6 +726,55 @@ def _bridge(Xp, Zp, valid, m):
     return l, r
 
 
+def _straightedge_vectorised(x, zz, Ls, nwin, width, mode, dev, loc):
+    """:func:`straightedge`'s windows as numpy matrices, chunk by chunk (:func:`_windows`): the midpoint
+    mode, and the form the compiled loop (:func:`_straightedge_compiled`) reproduces to the last bit for
+    the other modes (tests/test_indices.py; bench/bench_assess.py's baseline). Writes dev, loc."""
+    for a, b in _chunks(nwin, width):
+        J, mask, ends = _windows(x, Ls, a, b)
+        xs, zs = x[a:b], zz[a:b]
+        ze = np.interp(ends, x, zz)
+        if mode == "midpoint":
+            xm = xs + Ls / 2.0
+            dev[a:b] = 0.5 * (zs + ze) - np.interp(xm, x, zz)
+            loc[a:b] = xm
+            continue
+        Xp = np.concatenate([xs[:, None], x[J], ends[:, None]], axis=1)
+        Zp = np.concatenate([zs[:, None], zz[J], ze[:, None]], axis=1)
+        valid = np.concatenate([np.ones((b - a, 1), bool), mask, np.ones((b - a, 1), bool)], axis=1)
+        if mode == "rolling":
+            line = zs[:, None] + (ze - zs)[:, None] * (Xp - xs[:, None]) / Ls
+            use = valid
+        else:
+            rows = np.arange(b - a)
+            l, r = _bridge(Xp, Zp, valid, xs + Ls / 2.0)
+            xl, zl, xr, zr = Xp[rows, l], Zp[rows, l], Xp[rows, r], Zp[rows, r]
+            line = zl[:, None] + (zr - zl)[:, None] * (Xp - xl[:, None]) / (xr - xl)[:, None]
+            use = valid if mode == "physical" else valid & (Xp >= xl[:, None]) & (Xp <= xr[:, None])
+        gap = np.where(use, line - Zp, -np.inf)
+        k = np.argmax(gap, axis=1)
+        g = gap[np.arange(b - a), k]
+        dev[a:b] = np.maximum(g, 0.0)
+        loc[a:b] = np.where(g > 0, Xp[np.arange(b - a), k], xs)
+
+
+def _straightedge_compiled(x, z, Ls, nwin, width, mode, dev, loc):
+    """The rolling and physical straightedges of :func:`straightedge` window by window, compiled
+    (:func:`profiles._straightedge_kernel.straightedge_kernel`): the same points, expressions and ties as
+    the vectorised form over :func:`_windows` chunks (:func:`_straightedge_vectorised`), so the same
+    results to the last bit. The support search (coordinate ascent,
+    :func:`_bridge`) gets the vectorised form's cap of iterations, its chunk's matrix width + 2."""
+    from ._straightedge_kernel import straightedge_kernel
+
+    ends = x[:nwin] + Ls
+    e = np.searchsorted(x, ends - 1e-9 * np.maximum(1.0, np.abs(ends)), side="left")
+    cap = np.empty(nwin, dtype=np.int64)
+    for a, b in _chunks(nwin, width):
+        cap[a:b] = int(max(1, np.max(e[a:b] - np.arange(a, b) - 1))) + 4
+    straightedge_kernel(x, z, float(Ls), ends, np.interp(ends, x, z), e.astype(np.int64), cap,
+                        {"rolling": 0, "physical": 1, "physical_between_supports": 2}[mode], dev, loc)
+
+
 def straightedge(profile_or_x, z=None, length_m=None, limit_m=None, *, preset=None, mode: str = "rolling",
                  track: int = 0) -> StraightedgeResult:
     """Deviation of the profile from a straightedge of length Ls rolled along it, and the exceedances.
@@ -799,32 +848,8 @@ def straightedge(profile_or_x, z=None, length_m=None, limit_m=None, *, preset=No
     dev = np.empty(nwin)
     loc = np.empty(nwin)
     width = int(np.max(np.searchsorted(x, x[:nwin] + Ls) - np.arange(nwin))) + 2
-    for a, b in _chunks(nwin, width):
-        J, mask, ends = _windows(x, Ls, a, b)
-        xs, zs = x[a:b], zz[a:b]
-        ze = np.interp(ends, x, zz)
-        if mode == "midpoint":
-            xm = xs + Ls / 2.0
-            dev[a:b] = 0.5 * (zs + ze) - np.interp(xm, x, zz)
-            loc[a:b] = xm
-            continue
-        Xp = np.concatenate([xs[:, None], x[J], ends[:, None]], axis=1)
-        Zp = np.concatenate([zs[:, None], zz[J], ze[:, None]], axis=1)
-        valid = np.concatenate([np.ones((b - a, 1), bool), mask, np.ones((b - a, 1), bool)], axis=1)
-        if mode == "rolling":
-            line = zs[:, None] + (ze - zs)[:, None] * (Xp - xs[:, None]) / Ls
-            use = valid
-        else:
-            rows = np.arange(b - a)
-            l, r = _bridge(Xp, Zp, valid, xs + Ls / 2.0)
-            xl, zl, xr, zr = Xp[rows, l], Zp[rows, l], Xp[rows, r], Zp[rows, r]
-            line = zl[:, None] + (zr - zl)[:, None] * (Xp - xl[:, None]) / (xr - xl)[:, None]
-            use = valid if mode == "physical" else valid & (Xp >= xl[:, None]) & (Xp <= xr[:, None])
-        gap = np.where(use, line - Zp, -np.inf)
-        k = np.argmax(gap, axis=1)
-        g = gap[np.arange(b - a), k]
-        dev[a:b] = np.maximum(g, 0.0)
-        loc[a:b] = np.where(g > 0, Xp[np.arange(b - a), k], xs)
+    (_straightedge_vectorised if mode == "midpoint" else _straightedge_compiled)(x, zz, Ls, nwin, width, mode,
+                                                                                   dev, loc)
     exc = ()
     if lim is not None:
         runs = _runs(np.abs(dev) > lim)

@@ -387,21 +387,18 @@ def reduce_run(spec: RunSpec, result, exc, ac, band=DEFAULT_BAND_HZ, last_statio
 # grouping helpers
 
 def _group_argmax(group, values, n: int) -> np.ndarray:
-    """Per group 0..n-1 the index (into ``values``) of its largest finite value; -1 for an empty group."""
-    group = np.asarray(group)
-    values = np.asarray(values, dtype=float)
-    ok = (group >= 0) & (group < n) & np.isfinite(values)
-    src = np.flatnonzero(ok)
+    """Per group 0..n-1 the index (into ``values``) of its largest finite value; -1 for an empty group.
+
+    On a tie the last index holding the group's maximum. One compiled pass
+    (:func:`mbs.studies._group_kernel.group_argmax_kernel`; the bump analysis gives it millions of values
+    per line: a sort of them took seconds, two ``ufunc.at`` passes a few tenths, this pass hundredths).
+    """
+    from ._group_kernel import group_argmax_kernel
+
+    group = np.ascontiguousarray(np.asarray(group), dtype=np.int64).ravel()
+    values = np.ascontiguousarray(np.asarray(values, dtype=float)).ravel()
     out = np.full(n, -1, dtype=np.int64)
-    if src.size == 0:
-        return out
-    g, v = group[src], values[src]
-    # the group maxima, then per group the last index holding its maximum (a sort of millions of bump
-    # values took seconds; two unbuffered ufunc passes take milliseconds)
-    vmax = np.full(n, -np.inf)
-    np.maximum.at(vmax, g, v)
-    hit = np.flatnonzero(v == vmax[g])
-    np.maximum.at(out, g[hit], src[hit])
+    group_argmax_kernel(group, values, int(n), out)
     return out
 
 
