@@ -9,8 +9,8 @@ five fast-engine replays, sections, stations, plots, report). Printed, measured 
 - wall and CPU time of the command, and its own breakdown (indices, replays, total of assess()), against
   issue 20's target (3 km at 0.05 m in <= 15 s on 2 cores);
 - baseline 1 (issue 20): the same command with the indices as they were computed before issue 20 part 6
-  (the vectorised numpy window scan of the Boeing bump analysis, a lexsort per group maximum, the IRI state
-  transition stepped in a Python loop), kept here as ``baseline_*`` functions and swapped in for one run:
+  (the vectorised numpy window scan of the Boeing bump analysis and of the straightedges, a lexsort per
+  group maximum, the IRI state transition stepped in a Python loop), kept here as ``baseline_*`` functions and swapped in for one run:
   the ratio is the speed-up of the indices' code on the same input, in the same process and load;
 - baseline 2 (issue 14): the five replays on the Exudyn engine, extrapolated from one Exudyn run of
   ``--exudyn-seconds`` simulated seconds of the 80 km/h taxi on the same profile (solve time per RK4 step x
@@ -113,14 +113,15 @@ def baseline_indices():
     tests/test_iri_astm.py pin the new code against these forms)."""
     from profiles import indices as I
 
-    saved = I.bump_analysis, A._group_argmax, I._start_deviations
+    saved = I.bump_analysis, A._group_argmax, I._start_deviations, I._straightedge_compiled
     loop = I._start_deviations
     I.bump_analysis, A._group_argmax = baseline_bump_analysis, baseline_group_argmax
     I._start_deviations = lambda *a: loop(*a, use_filter=False)
+    I._straightedge_compiled = I._straightedge_vectorised  # the window matrices of before part 6
     try:
         yield
     finally:
-        I.bump_analysis, A._group_argmax, I._start_deviations = saved
+        I.bump_analysis, A._group_argmax, I._start_deviations, I._straightedge_compiled = saved
 
 
 def main(argv=None) -> int:

@@ -399,3 +399,100 @@ def test_a_dip_and_a_long_bump_rank_in_opposite_orders_under_the_two_sets():
     assert [r["section"] for r in cons][:2] == [0, 2] and cons[0]["governing_ratio"] == pytest.approx(2.0, rel=1e-6)
     assert [r["section"] for r in serv.ranking][:2] == [2, 0]
     assert serv.ranking[0]["governing"]["criterion"] == "Boeing bump (BBI)"
+
+
+# --- issue 20 part 3, the engineer's question: at what background roughness does a 4 cm x 10 m bump govern?
+# (bench/study_bump_background.py measures it; these two cases check the answer from the physics.)
+PSA_LIMIT_G = CGA_LIMIT_G = 0.4  # Hall & Morris (1965), SPEC section 13
+BBI_LIMIT = 1.0  # SPEC section 16
+
+
+def _superposed_sections(base, bump, comb):
+    """Expected in-service ratios per section of base + bump, from the two assessed separately.
+
+    The replay input is linear in the profile (detrend, high-pass, run-up extension) and the aircraft's
+    response at these amplitudes nearly so, so each run's band-limited PSA (CGA) of the sum is predicted as
+    the sum of the two runs' time histories, reduced here per section by the pilot's (CG's) station with
+    plain masks; the limits are the sources' (0.4 g, BBI 1), not the code's. BBI is not additive (its
+    bump length moves): it is the index of the summed profile itself (``comb``'s, profiles.indices), which
+    is not what these tests are about (the ranking is)."""
+    st, en = np.asarray(comb.sections["start_m"]), np.asarray(comb.sections["end_m"])
+    ratio = np.asarray(comb.sections["bbi_max"], dtype=float) / BBI_LIMIT
+    for rb, rp in zip(base.indices["_responses"], bump.indices["_responses"]):
+        assert np.array_equal(rb.t, rp.t) and np.array_equal(rb.station_pilot_m, rp.station_pilot_m)
+        for a, where, lim in ((rb.psa + rp.psa, rb.station_pilot_m, PSA_LIMIT_G),
+                              (rb.cga + rp.cga, rb.station_cg_m, CGA_LIMIT_G)):
+            for k in range(st.size):
+                inside = (where >= st[k]) & ((where < en[k]) | ((k == st.size - 1) & (where <= en[k])))
+                if inside.any():
+                    ratio[k] = max(ratio[k], np.max(np.abs(a[inside])) / G / lim)
+    return ratio
+
+
+@pytest.fixture(scope="module")
+def bump_alone(measured):
+    """The 4 cm x 10 m 1-cosine bump at 620-630 m on a level line on the shipped profile's stations."""
+    x = np.asarray(measured.x)
+    return one_cosine(x, 620.0, 10.0, 0.04), A.assess(measured.replace(tracks=np.full((1, x.size), 583.0)
+                                                                        + one_cosine(x, 620.0, 10.0, 0.04)),
+                                                       takeoff=True, landing=True, keep_responses=True)
+
+
+def test_on_a_runway_grade_base_the_bump_section_ranks_first_in_service(measured, bump_alone):
+    """A runway-grade base: the SPEC default pavement (asphalt, China, typical), synthesised at 0.25 m on the
+    shipped profile's stations (seed 1, 0.01-2 cycles/m, no taper): IRI 1.93 m/km, a smooth in-service
+    runway. Alone it stays below 0.31 g PSA and BBI 0.31 everywhere; the bump alone gives 0.62 g PSA behind
+    it (1.55 x 0.4 g). The superposed responses therefore put the bump's section 578-678 m first, failing
+    PSA, by a clear margin; assess on the summed profile must agree (--takeoff --landing)."""
+    from profiles.psd_models import get_preset
+    from profiles.synthesis import synthesize
+
+    x = np.asarray(measured.x)
+    rough = synthesize(get_preset("asphalt-china"), [0.0], length=float(x[-1] - x[0]), dx=0.25, band=(0.01, 2.0),
+                       seed=1, taper_length=0.0).tracks[0][: x.size]
+    assert indices.iri(x, rough).overall_m_per_km == pytest.approx(1.93, abs=0.01)  # the base named above
+    bump, lone = bump_alone
+    kw = {"takeoff": True, "landing": True, "keep_responses": True}
+    base = A.assess(measured.replace(tracks=(583.0 + rough)[None, :]), **kw)
+    comb = A.assess(measured.replace(tracks=(583.0 + rough + bump)[None, :]), **kw)
+    k = 1  # 578-678 m holds the bump
+    assert comb.sections["start_m"][k] == 578.0
+    expected = _superposed_sections(base, lone, comb)
+    others = np.delete(expected, k)
+    assert expected[k] > 1.0 and expected[k] > 1.1 * others.max()  # predicted first, by more than 10 %
+    top = comb.ranking[0]
+    assert top["section"] == k and top["rank"] == 1
+    assert top["governing"]["criterion"] == "PSA 0.4 g" and top["governing"]["value"] > PSA_LIMIT_G
+    assert "PSA 0.4 g" in [f["criterion"] for f in top["fails"]]
+    assert not any(r["fails"] for r in comb.ranking[1:])  # every other section passes (ratios 0.52-0.77)
+    assert top["governing_ratio"] == pytest.approx(expected[k], rel=0.15)  # near-linear: within 15 %
+    assert all(r["governing_ratio"] < top["governing_ratio"] for r in comb.ranking[1:])
+
+
+def test_on_the_road_base_scaled_to_where_the_road_governs_the_bump_does_not_rank_first(measured, bump_alone):
+    """The shipped road profile with its roughness (the 100 m high-pass of the detrended profile) scaled by
+    0.8 (IRI 2.67 m/km; bench/study_bump_background.py: the bump is first up to s = 0.59 with --takeoff
+    --landing). Alone, this base already gives about 0.9 g PSA at 778-878 m, 150 m past the bump, where the
+    bump's own response has died out (0.003 g); the bump's section gets the bump's 0.62 g on top of the
+    base's 0.41 g, not in phase. The superposed responses rank 778-878 m above the bump's section, and
+    assess on the summed profile must agree: the bump's section is not first, 778-878 m governs on PSA."""
+    from profiles.preprocess import detrend, highpass
+
+    x = np.asarray(measured.x)
+    z = np.asarray(measured.tracks[0], dtype=float)
+    rough = np.asarray(highpass(detrend(measured), 100.0).tracks[0])
+    base_z = z - rough + 0.8 * rough
+    assert indices.iri(x, base_z).overall_m_per_km == pytest.approx(2.67, abs=0.01)
+    bump, lone = bump_alone
+    kw = {"takeoff": True, "landing": True, "keep_responses": True}
+    base = A.assess(measured.replace(tracks=base_z[None, :]), **kw)
+    comb = A.assess(measured.replace(tracks=(base_z + bump)[None, :]), **kw)
+    k, road = 1, 3  # 578-678 m holds the bump; 778-878 m
+    assert comb.sections["start_m"][road] == 778.0
+    expected = _superposed_sections(base, lone, comb)
+    assert int(np.argmax(expected)) == road and expected[road] > 1.2 * expected[k]  # predicted, by > 20 %
+    rank = {r["section"]: r for r in comb.ranking}
+    assert rank[k]["rank"] > 1 and rank[road]["rank"] == 1
+    assert rank[road]["governing"]["criterion"] == "PSA 0.4 g"
+    assert rank[road]["governing_ratio"] == pytest.approx(expected[road], rel=0.15)
+    assert rank[k]["governing_ratio"] < rank[road]["governing_ratio"]
