@@ -428,3 +428,55 @@ def test_bump_analysis_is_the_plain_window_scan_to_the_last_bit():
             k = int(np.argmax(np.abs(d)))
             assert res.deviation_m[i, j] == d[k] and res.location_m[i, j] == x[inside[k]], (i, Ls)
             assert res.bump_length_m[i, j] == min(x[inside[k]] - x[i], end - x[inside[k]])
+
+
+@pytest.mark.parametrize("mode", ["rolling", "physical", "physical_between_supports"])
+def test_compiled_straightedge_is_the_window_matrix_form_to_the_last_bit(mode):
+    """Issue 20 part 6: the compiled straightedge (one window at a time) must give, for every placement, the
+    same deviation and location as the numpy window-matrix form it replaced (kept as
+    ``profiles.indices._straightedge_vectorised`` for the midpoint mode): a rough walk with a bump, an exactly
+    flat stretch (ties at zero, where the location is the start) with two equal one-station dips (ties of the
+    largest gap: the first wins) and a plateau of equal highs (ties between supports), at 0.05 m and on irregular stations, for the ICAO and FAA lengths and a 7 m one."""
+    import profiles.indices as I
+
+    rng = np.random.default_rng(5)
+    x_reg = np.round(np.arange(0.0, 60.0 + 0.025, 0.05), 12)
+    x_irr = np.cumsum(rng.uniform(0.03, 0.08, 1200))
+    for x in (x_reg, x_irr):
+        z = np.cumsum(rng.normal(0.0, 4e-4, x.size))
+        z[800:1100] = 0.0
+        z[850] = z[870] = -1e-3  # two equal dips on the flat: equal gaps under a level straightedge (the first wins)
+        z[600:640] = z[600:640].max()
+        z += np.where((x > 20) & (x < 25), 0.01 * (1 - np.cos(2 * np.pi * (x - 20) / 5)), 0.0)
+        for Ls in (3.0, 3.6576, 7.0):
+            res = straightedge(x, z, length_m=Ls, mode=mode)
+            nwin = res.deviation_m.size
+            width = int(np.max(np.searchsorted(x, x[:nwin] + Ls) - np.arange(nwin))) + 2
+            dev, loc = np.empty(nwin), np.empty(nwin)
+            I._straightedge_vectorised(x, z, Ls, nwin, width, mode, dev, loc)
+            np.testing.assert_array_equal(res.deviation_m, dev)
+            np.testing.assert_array_equal(res.location_m, loc)
+            assert np.any(dev == 0.0) and np.any(dev > 1e-3)  # the flat stretch and the bump are both there
+
+
+def test_group_argmax_is_the_last_index_of_each_group_maximum():
+    """Issue 20 part 6: the compiled per-group argmax (mbs.studies.assess._group_argmax) against a plain loop
+    over the groups: the largest finite value of each group, the last index on a tie, -1 for an empty group;
+    groups outside 0..n-1 and NaN / inf values skipped."""
+    from mbs.studies.assess import _group_argmax
+
+    rng = np.random.default_rng(3)
+    n = 7
+    group = rng.integers(-2, n + 2, 5000)
+    values = rng.integers(0, 40, 5000).astype(float)  # many ties
+    values[rng.random(5000) < 0.05] = np.nan
+    values[rng.random(5000) < 0.02] = np.inf
+    group[group == 4] = 5  # group 4 empty
+    got = _group_argmax(group, values, n)
+    for g in range(n):
+        idx = [i for i in range(values.size) if group[i] == g and np.isfinite(values[i])]
+        if not idx:
+            assert got[g] == -1
+            continue
+        vmax = max(values[i] for i in idx)
+        assert got[g] == max(i for i in idx if values[i] == vmax), g
