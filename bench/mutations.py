@@ -408,6 +408,27 @@ MUTATIONS = (
              "        back = np.nonzero(u[moving[0]:] < 0.0)[0]", "        back = np.nonzero(u[moving[0]:] < -0.05)[0]",
              DROP, "drop test: the first compression ends at a stroke rate of -0.05 m/s, not 0",
              "test_oleo_drop_against_an_independent_integration"),
+    # --- issue 20 parts 3 and 6: the background-roughness cases, the compiled straightedge, scan and maxima --
+    Mutation("assess-cockpit-limit-07", "mbs/statistics.py", "COCKPIT_LIMIT_G = 0.4", "COCKPIT_LIMIT_G = 0.7",
+             ("tests/test_assess.py",), "assess: the PSA / CGA criterion at 0.7 g instead of 0.4 g",
+             "test_on_a_runway_grade_base_the_bump_section_ranks_first_in_service"),
+    Mutation("assess-fail-threshold-2", "mbs/studies/assess.py", "            if ratio > 1.0:",
+             "            if ratio > 2.0:", ("tests/test_assess.py",),
+             "assess: a criterion fails only at twice its limit",
+             "test_on_a_runway_grade_base_the_bump_section_ranks_first_in_service"),
+    Mutation("straightedge-kernel-tie-last", "profiles/_straightedge_kernel.py", "            if d > g or k < 0:",
+             "            if d >= g or k < 0:", ("tests/test_indices.py",),
+             "compiled straightedge: the last point of equal largest gaps wins",
+             "test_compiled_straightedge_is_the_window_matrix_form_to_the_last_bit"),
+    Mutation("group-argmax-first-on-tie", "mbs/studies/_group_kernel.py",
+             "        elif v == vmax[g]:\n            out[g] = i", "        elif v == vmax[g]:\n            pass",
+             ("tests/test_indices.py",), "per-group argmax: the first index of a tied maximum, not the last",
+             "test_group_argmax_is_the_last_index_of_each_group_maximum"),
+    Mutation("bump-kernel-head-piece-skipped", "profiles/_bump_kernel.py",
+             "if K0 * B2 > lo and _bound(x, z, xs, zs, s, (K0 - 1) * B2",
+             "if K0 * B2 > lo and 0 * _bound(x, z, xs, zs, s, (K0 - 1) * B2", ("tests/test_indices.py",),
+             "bump scan: the piece of superblock at a window's start never scanned",
+             "test_bump_analysis_is_the_plain_window_scan_to_the_last_bit"),
 )
 
 

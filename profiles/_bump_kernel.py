@@ -53,7 +53,9 @@ def bump_kernel(x, z, Ls, ends, ze, e, dev, loc, blen, lev1, lev2, B):  # pragma
     superblocks of B * B stations (``lev1``, ``lev2``: each a tuple (rmax, rmin, jmax, jmin) from
     ``profiles.indices._bump_blocks``). The deviations at the stations of each whole (super)block's largest
     and smallest residual from its own end-to-end line give a lower bound of the window's largest
-    |deviation|, and a superblock, then a block inside it, is scanned only if its upper bound reaches it. The bound is exact arithmetic on the block: the deviation from the chord is the block's
+    |deviation|, and a superblock, then a block inside it, is scanned only if its upper bound reaches it (so is
+    a piece of one at a window's end: the whole (super)block's bound bounds any piece of it). The bound is
+    exact arithmetic on the block: the deviation from the chord is the block's
     line minus the chord (linear, so extreme at the block's ends) plus the residual, so it lies between
     the end values plus the smallest and plus the largest residual; a rounding margin (1e-11 of the
     elevations, far above the rounding of a deviation) is added. A skipped block holds no station that
