@@ -67,7 +67,7 @@ def straightedge_kernel(x, z, Ls, ends, ze, e, cap, mode, dev, loc):  # pragma: 
                 xrq, zrq = (x[i + r_new], z[i + r_new]) if r_new < n - 1 else (xe, zei)
                 # l: the least steep point to r among those left of the centre
                 l_new, best = 0, np.inf
-                for q in range(0, p):
+                for q in range(p):
                     xq, zq = x[i + q], z[i + q]
                     sq = (zrq - zq) / (xrq - xq)
                     if sq < best:
