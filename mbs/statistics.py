@@ -66,8 +66,9 @@ def auto_segment(record_s: float, requested: float = DEFAULT_SEGMENT_S) -> float
     return max(math.floor(10.0 * quarter) / 10.0, 0.1)
 
 
-def band_limit(x, fs: float, band=DEFAULT_BAND_HZ) -> np.ndarray:
-    """Zero-phase brick-wall band-pass of records along the last axis (module docstring).
+def band_limit(x, fs: float, band=DEFAULT_BAND_HZ, axis: int = -1) -> np.ndarray:
+    """Zero-phase brick-wall band-pass of records along ``axis`` (module docstring): the one band-limit
+    filter of taxisim (run statistics, load spectra, assessment replays, takeoff/landing ensembles).
 
     The DCT-II of the record (the DFT of its even, half-sample symmetric extension: coefficient j is the
     frequency ``j fs / 2N``) keeps the coefficients with ``band[0] <= f <= band[1]``; the inverse DCT is
@@ -75,13 +76,27 @@ def band_limit(x, fs: float, band=DEFAULT_BAND_HZ) -> np.ndarray:
     factors quickly (k is a few per cent at most; a 1-hour record costs 0.1 s instead of 3 s): that moves
     the mirror point of the start k samples earlier, into the lead-in, and leaves the rest unchanged.
 
+    Why the mirror and not zero padding (the ensembles' filter until issue 21): both are brick walls of
+    gain exactly 1 in the band, so the variance of a stationary record inside is the band integral of its
+    PSD either way, and neither wraps the end onto the start. A zero-padded record jumps to 0 at both ends
+    (a step of the size of the record there, whose 1/f spectrum leaks through the band and whose 1/t
+    kernel reaches into the record), while the even extension joins without a jump (leakage ~1/f^2); the
+    mirror also needs no doubling of the FFT length (memory and time of a 1-hour record).
+
     Parameters
     ----------
-    x : array_like (..., nt); fs : float [Hz]; band : (fmin, fmax) [Hz]
+    x : array_like (..., nt, ...); fs : float [Hz]; band : (fmin, fmax) [Hz]; axis : int
+        The records and the axis of time.
+
+    References
+    ----------
+    SPEC.md section 11 (band-limited statistics); Britanak, Yip & Rao (2007), ch. 2.
     """
     from scipy import fft
 
     x = np.asarray(x, dtype=float)
+    if axis not in (-1, x.ndim - 1):
+        return np.moveaxis(band_limit(np.moveaxis(x, axis, -1), fs, band), -1, axis)
     n = x.shape[-1]
     k = min(fft.next_fast_len(n, real=True) - n, n - 1)
     freq = np.arange(n + k) * fs / (2.0 * (n + k))

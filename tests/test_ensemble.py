@@ -3,9 +3,9 @@ import numpy as np
 import pytest
 from scipy import signal, stats
 
+from mbs.statistics import band_limit
 from mbs.studies.ensemble import (
     _foh_modal,
-    band_limit,
     default_windows,
     make_excitation,
     run_ensemble,
@@ -34,22 +34,37 @@ ROAD = get_preset("asphalt-china")
 
 
 def test_band_limit_is_a_zero_phase_brick_wall():
-    fs, n = 200.0, 2**16
-    t = np.arange(n) / fs
-    inside = np.cos(2 * np.pi * 2.0 * t + 0.3) + 0.5 * np.sin(2 * np.pi * 25.0 * t)
-    outside = np.cos(2 * np.pi * 0.03 * t) + np.cos(2 * np.pi * 45.0 * t)
-    y = band_limit(inside + outside, fs, (0.1, 30.0))
-    # away from the record ends (where the truncation's leakage lives) the passband signal is returned
-    # with no phase shift and the stopband removed
-    mid = slice(n // 4, 3 * n // 4)
-    assert np.max(np.abs(y[mid] - inside[mid])) < 0.01
-    # white noise: the filtered variance is the band's share
+    """The ensembles' band limit is the run statistics' (mbs.statistics.band_limit, issue 21), checked here
+    on what the ensemble statistics rely on: gain exactly 1 in the band and 0 outside, zero phase, the
+    band's share of white-noise variance, and the axis argument."""
+    fs, n = 200.0, 2**16  # n is a fast FFT length: no mirror prefix, the filter is the plain DCT-II brick wall
+    m = np.arange(n)
+    # closed form: cos(pi j (m + 1/2) / n) is DCT-II basis function j, of frequency j fs / 2n; the
+    # filter returns it whole (f in band) or removes it (f outside), over the whole record, ends included
+    line = lambda j: np.cos(np.pi * j * (m + 0.5) / n)  # noqa: E731
+    j_in, j_out = (1311, 16384), (20, 29491)  # 2.0004 and 25.0 Hz; 0.0305 and 45.0 Hz
+    assert all(0.1 < j * fs / (2 * n) < 30.0 for j in j_in) and not any(0.1 < j * fs / (2 * n) < 30.0 for j in j_out)
+    inside = line(j_in[0]) + 0.5 * line(j_in[1])
+    y = band_limit(inside + line(j_out[0]) + line(j_out[1]), fs, (0.1, 30.0))
+    assert np.max(np.abs(y - inside)) < 1e-9  # round-off of two FFTs of 65536 points: ~1e-12
+    # zero phase: filtering the time-reversed record gives the reversed result (a phase shift would not)
     rng = np.random.default_rng(5)
+    x = rng.standard_normal(n)
+    np.testing.assert_allclose(band_limit(x[::-1], fs, (0.1, 30.0)), band_limit(x, fs, (0.1, 30.0))[::-1],
+                               atol=1e-12)
+    # white noise: the orthogonal DCT of 4 x 32768 iid N(0,1) samples has iid N(0,1) coefficients, so the
+    # kept share of the sum of squares is Beta(K/2, (4n - K)/2), K the kept coefficients (10-40 Hz of 0-100
+    # Hz: 30 %); the mean of each record is coefficient 0 (not kept), removed from the total as var() does.
+    # Two-sided 99.9999 % interval of that Beta (the shares of the four records' means are O(1e-5)).
     w = rng.standard_normal((4, 2**15))
+    f = np.arange(2**15) * fs / (2 * 2**15)
+    kept = 4 * int(np.sum((f >= 10.0) & (f <= 40.0)))
+    dist = stats.beta(kept / 2, (w.size - 4 - kept) / 2)
     frac = band_limit(w, fs, (10.0, 40.0)).var() / w.var()
-    # 4 x 32768 samples: the band variance of white noise has relative sd sqrt(1/(T B)) = sqrt(1/(1311 s
-    # x 30 Hz)) = 0.5 %, so frac has sd <= 0.3 x 0.005 + 0.3 x sqrt(2/131072) = 0.0017: 0.01 is 5.9 sd (99.9999 %)
-    assert frac == pytest.approx(30.0 / 100.0, abs=0.01)
+    assert dist.ppf(5e-7) < frac < dist.ppf(1 - 5e-7)
+    # the axis argument: time along axis 0 is the transpose of time along the last axis
+    np.testing.assert_allclose(band_limit(w.T, fs, (10.0, 40.0), axis=0), band_limit(w, fs, (10.0, 40.0)).T,
+                               rtol=0, atol=1e-15)
     assert band_limit(w, fs, (10.0, 40.0), axis=-1).shape == w.shape
 
 

@@ -1,9 +1,10 @@
 """Takeoff and landing in the time domain: ensembles over profile seeds against the frozen-speed PSD.
 
 Each ensemble member is one run over a profile synthesised with its own seed (SPEC section 11 band
-0.01-10 cycles/m). Every response is first limited to the PEM band (default 0.1-30 Hz) by a zero-phase
-band-pass: an FFT brick wall on the zero-padded record, so that the filtered variance corresponds exactly
-to the band integral of the PEM (SPEC section 11, band-limited statistics). Its windowed variance along the
+0.01-10 cycles/m). Every response is first limited to the PEM band (default 0.1-30 Hz) by the zero-phase
+band-pass of every run's statistics, :func:`mbs.statistics.band_limit` (a brick wall on the record's even
+extension), so that the filtered variance corresponds exactly to the band integral of the PEM (SPEC
+section 11, band-limited statistics). Its windowed variance along the
 runway, ``(1/T) integral y^2 dt`` over the samples whose CG position lies in the window, is compared with
 the frozen-speed prediction of :mod:`psd_reference.nonstationary` (the time average of sigma^2(s) over the
 window, same spatial band as the profile).
@@ -48,6 +49,7 @@ from psd_reference.nonstationary import (
 )
 from psd_reference.pem import DEFAULT_BAND_HZ
 
+from ..statistics import band_limit
 from .runner import run_tasks
 
 ENGINES = ("fast", "exudyn", "reference")
@@ -72,26 +74,6 @@ def analysis_range(run: RunwayRun) -> tuple:
 
 
 # --------------------------------------------------------------------------- signal statistics
-
-def band_limit(y, fs: float, band=DEFAULT_BAND_HZ, axis: int = -1) -> np.ndarray:
-    """Zero-phase band-pass: FFT brick wall over ``band`` [Hz] on the record zero-padded to twice its length.
-
-    The gain is exactly 1 inside the band and 0 outside, so the filtered variance of a stationary record is
-    the band integral of its PSD, as for the PEM; padding keeps the end of the record from wrapping onto its
-    start.
-    """
-    y = np.asarray(y, dtype=float)
-    n = y.shape[axis]
-    nfft = 1 << int(math.ceil(math.log2(2 * n)))
-    Y = np.fft.rfft(y, nfft, axis=axis)
-    f = np.fft.rfftfreq(nfft, 1.0 / fs)
-    keep = (f >= band[0]) & (f <= band[1])
-    shape = [1] * y.ndim
-    shape[axis] = f.size
-    Y *= keep.reshape(shape)
-    out = np.fft.irfft(Y, nfft, axis=axis)
-    return np.take(out, np.arange(n), axis=axis)
-
 
 def windowed_variance(s, y, edges_m) -> np.ndarray:
     """Mean of y^2 over the samples whose position s lies in each window [s0, s1) (time-uniform samples).
@@ -430,6 +412,6 @@ def run_ensemble(ac: Aircraft, roughness, run: RunwayRun, seeds, engine: str = D
             "coherence": coherence, "fs_hz": histories[0].fs, "window_m": float(edges[0, 1] - edges[0, 0]),
             "analysis_range_m": list(analysis_range(run)), "run": run.as_dict(),
             "interval": "chi-square, nu = nseeds x 2 (int sigma^2 dt)^2 / int dt int S^2 df (frozen PSD)",
-            "band_limit": "zero-phase FFT brick wall on the zero-padded record"}
+            "band_limit": "zero-phase brick wall on the record's even extension (mbs.statistics.band_limit)"}
     return ensemble_statistics(histories, evo_fine, edges, analysed, band, confidence, ENSEMBLE_RESPONSES,
                                run.name, engine, mode, seeds, meta)
