@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from profiles.errors import InputError
+from profiles.tables import read_two_columns
 
 # SPEC section 9 has one definition: the rolls of psd_reference.nonstationary (built from the aircraft
 # file) and the lift formula of psd_reference.aircraft; the time-domain scenarios are views of them
@@ -45,6 +46,8 @@ LEAD_IN_AT_REST_S = 2.0
 #: of the statistics (mbs.statistics.band_limit) needs the record's future; with 2 s of it the window's
 #: last samples are filtered like the others (white noise: end error 0.7 rms without, < 0.05 rms with)
 RUN_OUT_S = 2.0
+#: the columns of a speed history file (``--speed-file``)
+SPEED_HISTORY_COLUMNS = ("t [s]", "v [m/s]")
 
 
 def settling_lead_in(v0: float) -> float:
@@ -262,46 +265,25 @@ def landing(ac: Aircraft, duration: float | None = None) -> Scenario:
 
 
 def read_speed_history(path) -> tuple:
-    """Read a speed history: two columns t [s], v [m/s] (comma or whitespace separated, '#' comments).
+    """Read a speed history: two columns t [s], v [m/s] (:func:`profiles.tables.read_two_columns`: comma,
+    semicolon, tab or whitespace separated, '#' comments, an optional header line, UTF-8 or Latin-1).
 
     Raises
     ------
-    ValueError
-        Naming the file: unreadable, fewer than 2 rows, times not strictly increasing from 0 or later,
-        negative or non-finite speeds.
+    InputError
+        Naming the file (and the line and column): unreadable or binary, fewer than 2 rows, a field that is
+        not a finite number, times not strictly increasing, negative speeds.
     """
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read speed history: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a text file; a speed history has two columns t [s], v [m/s]") from None
-    rows = []
-    for k, line in enumerate(text.splitlines(), 1):
-        line = line.split("#", 1)[0].strip()
-        if not line:
-            continue
-        parts = line.replace(",", " ").split()
-        try:
-            vals = [float(p) for p in parts]
-        except ValueError:
-            if not rows:  # a header line
-                continue
-            raise InputError(f"{path}:{k}: expected two numbers (t [s], v [m/s]), got {line!r}") from None
-        if len(vals) != 2:
-            raise InputError(f"{path}:{k}: expected two columns (t [s], v [m/s]), got {len(vals)}")
-        rows.append(vals)
-    if len(rows) < 2:
-        raise InputError(f"{path}: a speed history needs at least 2 rows (t [s], v [m/s]), got {len(rows)}")
-    data = np.array(rows)
-    t, v = data[:, 0], data[:, 1]
-    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(v))):
-        raise InputError(f"{path}: times and speeds must be finite")
+    table = read_two_columns(path, SPEED_HISTORY_COLUMNS, what="a text table of a speed history, two columns "
+                             "t [s], v [m/s]", error=InputError)
+    t, v = table.values[:, 0], table.values[:, 1]
     if np.any(np.diff(t) <= 0):
-        raise InputError(f"{path}: times must be strictly increasing")
+        row = int(np.argmax(np.diff(t) <= 0)) + 1
+        raise InputError(f"{table.where(row, 0)}: expected a time greater than {t[row - 1]:g} s on line "
+                         f"{table.lines[row - 1]} (times strictly increasing), got {t[row]:g}")
     if np.any(v < 0):
-        raise InputError(f"{path}: speeds must be >= 0 m/s (row {int(np.argmax(v < 0)) + 1})")
+        row = int(np.argmax(v < 0))
+        raise InputError(f"{table.where(row, 1)}: expected a speed >= 0 m/s, got {v[row]:g}")
     return t, v
 
 

@@ -42,7 +42,8 @@ import numpy as np
 import scipy  # submodules load on first use (scipy's lazy loading): the CLI starts without them
 
 from .errors import InputError, positive_number
-from .profile_io import ProfileLengthError, read_text_lines
+from .profile_io import ProfileLengthError
+from .tables import read_two_columns
 
 #: golden quarter car per unit sprung mass: tyre k1 [s^-2], spring k2 [s^-2], damper c [s^-1],
 #: unsprung/sprung mass ratio mu [-] (ASTM E1926; Sayers 1995)
@@ -941,10 +942,10 @@ def read_bump_criteria(path, interpolation: str = "linear") -> BumpCriteria:
     Parameters
     ----------
     path : str or Path
-        Text file (UTF-8, else Latin-1; a binary file is refused naming it): one ``L H`` pair a line,
-        separated by comma, semicolon, tab or spaces; blank lines and
-        lines starting with ``#``, ``%`` or ``//`` are skipped; a first line of two non-numeric fields is
-        a header.
+        Text file read by :func:`profiles.tables.read_two_columns` (UTF-8, else Latin-1; a binary file
+        is refused naming it): one ``L H`` pair a line, separated by comma, semicolon, tab or spaces;
+        blank lines and lines starting with ``#``, ``%`` or ``//`` are skipped; a first line with a
+        non-numeric field is a header.
     interpolation : {"linear", "loglog"}
         See :class:`BumpCriteria`.
 
@@ -958,42 +959,16 @@ def read_bump_criteria(path, interpolation: str = "linear") -> BumpCriteria:
         Naming the file, the line, the field and what was expected.
     """
     path = Path(path)
-    text_lines = read_text_lines(path, "a text table of bump criteria, two columns L [m], H [m]", BumpCriteriaError)
-    names = ("L [m]", "H [m]")
-    rows, lines, seen_data = [], [], False
-    for lineno, raw in enumerate(text_lines, start=1):
-        line = raw.strip()
-        if not line or line.startswith(("#", "%", "//")):
-            continue
-        fields = line.replace(",", " ").replace(";", " ").split()
-        if len(fields) != 2:
-            raise BumpCriteriaError(f"{path}: line {lineno}: expected 2 fields (L [m], H [m]), "
-                                    f"got {len(fields)}")
-        vals = []
-        for k, tok in enumerate(fields):
-            try:
-                vals.append(float(tok))
-            except ValueError:
-                vals.append(None)
-        if not seen_data and vals[0] is None and vals[1] is None:
-            seen_data = True  # header
-            continue
-        seen_data = True
-        for k, (tok, val) in enumerate(zip(fields, vals)):
-            if val is None or not math.isfinite(val):
-                raise BumpCriteriaError(f"{path}: line {lineno}: field {k + 1} ({names[k]}) {tok!r}: "
-                                        "expected a finite number")
-            if val <= 0:
-                raise BumpCriteriaError(f"{path}: line {lineno}: field {k + 1} ({names[k]}) {tok!r}: "
-                                        "expected a value > 0")
-        if rows and vals[0] <= rows[-1][0]:
-            raise BumpCriteriaError(f"{path}: line {lineno}: field 1 (L [m]) {fields[0]!r}: expected a length "
-                                    f"greater than {rows[-1][0]:g} on line {lines[-1]} (L strictly increasing)")
-        rows.append(vals)
-        lines.append(lineno)
-    if len(rows) < 2:
-        raise BumpCriteriaError(f"{path}: expected at least 2 data lines (L [m], H [m]), found {len(rows)}")
-    arr = np.array(rows)
+    table = read_two_columns(path, ("L [m]", "H [m]"), what="a text table of bump criteria, two columns L [m], "
+                             "H [m]", error=BumpCriteriaError)
+    arr = table.values
+    for row, vals in enumerate(arr):
+        for k in (0, 1):
+            if vals[k] <= 0:
+                raise BumpCriteriaError(f"{table.where(row, k)}: expected a value > 0, got {vals[k]:g}")
+        if row and vals[0] <= arr[row - 1, 0]:
+            raise BumpCriteriaError(f"{table.where(row, 0)}: expected a length greater than {arr[row - 1, 0]:g} "
+                                    f"on line {table.lines[row - 1]} (L strictly increasing), got {vals[0]:g}")
     return BumpCriteria(arr[:, 0], arr[:, 1], interpolation=interpolation, source=str(path))
 
 

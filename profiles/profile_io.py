@@ -34,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import tables
 from .errors import InputError
 
 FORMAT_TAG = "taxisim profile v1"
@@ -76,8 +77,6 @@ GAP_FACTOR = 1.5
 #: 3 m long: a longer gap can hide a bump that decides an index, so bridging it must be asked for.
 MAX_GAP_M = 1.0
 
-_MISSING = {"", "nan", "na", "n/a", "null", "none", "-"}
-_COMMENT_PREFIXES = ("#", "%", "//")
 
 
 class ProfileFormatError(InputError):
@@ -325,81 +324,17 @@ def _normalise_columns(columns) -> tuple[int, ...] | None:
 
 
 def read_text_lines(path, what: str = "a text profile", error=None) -> list[str]:
-    """The lines of a text file: UTF-8 (with or without a byte-order mark), else Latin-1.
-
-    A file that cannot be read, or a binary one (not UTF-8, with NUL bytes), raises ``error`` (default
-    :class:`ProfileFormatError`) naming the file and ``what`` was expected; never a UnicodeDecodeError.
-    """
-    error = error or ProfileFormatError
-    path = Path(path)
-    try:
-        raw = path.read_bytes()
-    except OSError as exc:
-        raise error(f"{path}: cannot read file ({exc.strerror or exc})") from None
-    try:
-        text = raw.decode("utf-8-sig")
-    except UnicodeDecodeError:
-        if b"\x00" in raw[:4096]:
-            raise error(f"{path}: binary file; expected {what}") from None
-        text = raw.decode("latin-1")
-    return text.splitlines()
+    """The lines of a text file (:func:`profiles.tables.read_text_lines`; default error
+    :class:`ProfileFormatError`)."""
+    return tables.read_text_lines(path, what, error or ProfileFormatError)
 
 
 def _read_lines(path) -> list[str]:
     return read_text_lines(path)
 
 
-def _is_comment(line: str) -> bool:
-    s = line.lstrip()
-    return s.startswith(_COMMENT_PREFIXES)
-
-
-def _detect_delimiter(line: str) -> str | None:
-    for d in (",", "\t", ";"):
-        if d in line:
-            return d
-    return None  # whitespace
-
-
-def _split(line: str, delimiter: str | None) -> list[str]:
-    if delimiter is None:
-        return line.split()
-    return [f.strip() for f in line.split(delimiter)]
-
-
-def _merge_unit_tokens(fields: list[str]) -> list[str]:
-    """Whitespace-split header: ``station [m] z (mm)`` -> ``['station [m]', 'z (mm)']``.
-
-    A token opening with a bracket belongs to the name before it; a number never starts with one, so data
-    lines are unchanged.
-    """
-    out = []
-    for f in fields:
-        if out and f and f[0] in "[(":
-            out[-1] = f"{out[-1]} {f}"
-        else:
-            out.append(f)
-    return out
-
-
-def _select(fields: list[str], cols, path, lineno) -> list[str]:
-    if cols is None:
-        return fields
-    n = len(fields)
-    bad = [c for c in cols if c >= n]
-    if bad:
-        raise ProfileFormatError(f"{path}, line {lineno}: column index {bad[0]} is out of range (columns "
-                                 f"{tuple(cols)}, 0-based): the line has {n} column{'s' * (n != 1)}")
-    return [fields[c] for c in cols]
-
-
-def _parse_number(token: str):
-    """float (possibly infinite: the caller names it), or None for a missing value; ValueError for text."""
-    t = token.strip()
-    if t.lower() in _MISSING:
-        return None
-    v = float(t)
-    return None if math.isnan(v) else v
+_is_comment = tables.is_comment
+_parse_number = tables.parse_number
 
 
 def header_unit(name: str) -> str | None:
@@ -813,52 +748,13 @@ def read_delimited(path, distance_unit: str | None = None, elevation_unit: str |
     auto = delimiter is None
     delim = None if auto else normalise_delimiter(delimiter)
     cols = _normalise_columns(columns)
-    lines = _read_lines(path)
-    names = header_line = ncol = None
-    rows, linenos = [], []
-    for i, line in enumerate(lines, start=1):
-        if not line.strip() or _is_comment(line):
-            continue
-        if ncol is None and auto:
-            delim = _detect_delimiter(line)
-        fields = _split(line, delim)
-        if ncol is None:
-            if delim is None:
-                fields = _merge_unit_tokens(fields)
-            ncol = len(fields)
-            if cols is None and ncol < 2:
-                given = "" if auto else f" with delimiter {delimiter!r}"
-                raise ProfileFormatError(f"{path}, line {i}: expected at least 2 columns (distance, then one "
-                                         f"elevation per track){given}, found {ncol}")
-            selected = _select(fields, cols, path, i)
-            try:
-                [_parse_number(f) for f in selected]
-            except ValueError:
-                names, header_line = selected, i
-                continue
-            names = ["distance"] + [f"elevation{j}" for j in range(1, len(selected))]
-        if cols is None and len(fields) != ncol:
-            raise ProfileFormatError(f"{path}, line {i}: expected {ncol} columns (distance, then one elevation "
-                                     f"per track), found {len(fields)}")
-        row = []
-        for k, f in enumerate(_select(fields, cols, path, i)):
-            column = (k if cols is None else cols[k]) + 1
-            try:
-                v = _parse_number(f)
-            except ValueError:
-                raise ProfileFormatError(f"{path}, line {i}, column {column} ({names[k]!r}): expected a number, "
-                                         f"got {f!r}") from None
-            if v is None and k == 0:
-                raise ProfileFormatError(f"{path}, line {i}, column {column} ({names[0]!r}): expected a distance, "
-                                         f"got a missing value")
-            if v is not None and math.isinf(v):
-                raise ProfileFormatError(f"{path}, line {i}, column {column} ({names[k]!r}): expected a finite "
-                                         f"number, got {f!r}")
-            row.append(np.nan if v is None else v)
-        rows.append(row)
-        linenos.append(i)
-    if ncol is None or not rows:
+    table = tables.read_columns(path, ("distance", "elevation"), what="a text profile", error=ProfileFormatError,
+                                delimiter=tables.WHITESPACE if delim is None and not auto else delim,
+                                delimiter_text=delimiter, columns=cols, fixed=False,
+                                allow_missing=range(1, 10**6), description="distance, then one elevation per track")
+    if not table.lines:
         raise ProfileFormatError(f"{path}: no data lines; expected columns of distance and elevation")
+    rows, linenos, names, header_line = table.values, list(table.lines), list(table.names), table.header_line
     origin = {"distance": "given", "elevation": "given"}
     if header_line is not None:
         named_d, named_e = _header_units(path, header_line, names)
@@ -867,7 +763,7 @@ def read_delimited(path, distance_unit: str | None = None, elevation_unit: str |
                                                             f"column {names[0]!r}", where)
         elevation_unit, origin["elevation"] = _reconcile_unit(elevation_unit, named_e, "elevation",
                                                               f"column {names[1]!r}", where)
-    data = np.array(rows, dtype=float)
+    data = rows
     extra = {} if cols is None else {"column_indices": list(cols)}
     return _finish_measured(path, data[:, 0], data[:, 1:], linenos, names[1:], distance_unit, elevation_unit,
                             fill, y_offsets, "delimited", extra=extra, unit_origin=origin, despike=despike,

@@ -206,7 +206,7 @@ def test_ctrl_c_on_run_stops_the_run_and_writes_nothing(tmp_path):
 @pytest.mark.parametrize("argv,message", [
     (["run", "--aircraft", "{binary}.toml"], "cannot read aircraft file"),
     (["calibrate", "--write", "{dir}"], "is a folder"),
-    (["run", "--speed-file", "{binary}"], "not a text file"),
+    (["run", "--speed-file", "{binary}"], "binary file; expected a text table of a speed history"),
     (["run", "--duration", "1e5"], "GB of memory, above the limit"),
     (["pem", "--df", "1e-6"], "above the limit"),
     (["nonstationary", "--ds", "0.001"], "exceed the limit"),

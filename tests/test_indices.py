@@ -346,10 +346,14 @@ def test_read_bump_criteria(tmp_path):
     c = read_bump_criteria(good, interpolation="loglog")
     np.testing.assert_array_equal(c.length_m, [1.0, 10.0, 100.0])
     assert c.interpolation == "loglog" and c.source == str(good)
-    cases = [("1.0, 0.01\n2.0, abc\n", r"line 2: field 2 \(H \[m\]\) 'abc': expected a finite number"),
-             ("1.0, 0.01\n0.5, 0.02\n", r"line 2: field 1 \(L \[m\]\) '0.5': expected a length greater than 1"),
-             ("1.0, 0.01, 7\n", r"line 1: expected 2 fields \(L \[m\], H \[m\]\), got 3"),
-             ("1.0, -0.01\n2.0, 0.02\n", r"line 1: field 2 \(H \[m\]\) '-0.01': expected a value > 0"),
+    # the wording of every table reader (profiles.tables, issue 21): file, line, column (number and name),
+    # what was expected, what was found
+    cases = [("1.0, 0.01\n2.0, abc\n", r"line 2, column 2 \('H \[m\]'\): expected a number, got 'abc'"),
+             ("1.0, 0.01\n2.0, inf\n", r"line 2, column 2 \('H \[m\]'\): expected a finite number, got 'inf'"),
+             ("1.0, 0.01\n0.5, 0.02\n", r"line 2, column 1 \('L \[m\]'\): expected a length greater than 1 on "
+                                         r"line 1 \(L strictly increasing\), got 0.5"),
+             ("1.0, 0.01, 7\n", r"line 1: expected 2 columns \(L \[m\], H \[m\]\), found 3"),
+             ("1.0, -0.01\n2.0, 0.02\n", r"line 1, column 2 \('H \[m\]'\): expected a value > 0, got -0.01"),
              ("# only\n1.0, 0.01\n", r"expected at least 2 data lines")]
     for k, (text, msg) in enumerate(cases):
         p = tmp_path / f"bad{k}.txt"

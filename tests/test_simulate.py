@@ -308,16 +308,33 @@ def test_speed_history_is_integrated_exactly(tmp_path):
 
 
 @pytest.mark.parametrize("text, message", [
-    ("0 10\n", "at least 2 rows"),
-    ("0 10\n0 12\n", "strictly increasing"),
-    ("0 10\n1 -1\n", "speeds must be >= 0"),
-    ("0 10 3\n1 2 3\n", "expected two columns"),
+    ("0 10\n", r"expected at least 2 data lines \(t \[s\], v \[m/s\]\), found 1"),
+    ("0 10\n0 12\n", r"line 2, column 1 \('t \[s\]'\): expected a time greater than 0 s on line 1 \(times "
+                     r"strictly increasing\)"),
+    ("0 10\n1 -1\n", r"line 2, column 2 \('v \[m/s\]'\): expected a speed >= 0 m/s, got -1"),
+    ("0 10 3\n1 2 3\n", r"line 1: expected 2 columns \(t \[s\], v \[m/s\]\), found 3"),
+    ("0 10\n1 fast\n", r"line 2, column 2 \('v \[m/s\]'\): expected a number, got 'fast'"),
+    ("0 10\n1 inf\n", r"line 2, column 2 \('v \[m/s\]'\): expected a finite number, got 'inf'"),
 ])
 def test_bad_speed_history_names_the_problem(tmp_path, text, message):
+    """One wording with the other table readers (profiles.tables, issue 21): file, line, column, expected."""
     path = tmp_path / "v.txt"
     path.write_text(text)
     with pytest.raises(ValueError, match=message):
         scenarios.from_speed_history(path)
+
+
+def test_speed_history_encodings_as_every_table(tmp_path):
+    """Issue 21: a speed history is read as the bump criteria and profiles are (profiles.tables): a Latin-1
+    file (a degree sign in a comment) is read (it was refused), a binary one is refused naming it."""
+    latin = tmp_path / "v.txt"
+    latin.write_bytes("# ground speed at 15 \xb0C\nt [s]; v [m/s]\n0; 10\n4; 30\n".encode("latin-1"))
+    t, v = scenarios.read_speed_history(latin)
+    assert t.tolist() == [0.0, 4.0] and v.tolist() == [10.0, 30.0]
+    binary = tmp_path / "v.bin"
+    binary.write_bytes(b"\x00\x01\xff\xfe" * 16)
+    with pytest.raises(ValueError, match=r"v.bin: binary file; expected a text table of a speed history"):
+        scenarios.read_speed_history(binary)
 
 
 # --- the lead-in before the scenario (SPEC section 11, issue 13) ---
