@@ -85,7 +85,7 @@ def bench_pem():
                     ch[name] = float(getattr(ac, name)) * float(f[i])
             acs.append(ac.replace(**ch))
             ref.append(r.variance[i_case, i])
-    t_base, var_base = best_of(lambda: baseline_variances(acs, road, freq, mc.DEFAULT_SPEED), 2)
+    t_base, var_base = best_of(lambda: baseline_variances(acs, road, freq, mc.REFERENCE_SPEED_MPS), 2)
     err = np.max(np.abs(var_base / np.array(ref) - 1))
     t_scaled = t_base / n_slice * total
     t_study = min(res[1][0], res[2][0])

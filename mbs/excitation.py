@@ -39,6 +39,9 @@ from profiles.synthesis import DEFAULT_BAND, DEFAULT_DX, DEFAULT_TAPER, cosine_t
 
 #: extra profile beyond the front wheel at the end of a run [m] (room for the last interpolation piece)
 LENGTH_MARGIN = 1.0
+#: the longest tyre-enveloping (contact) length accepted [m]: a tyre's contact length is well below a
+#: metre (the bound of run --tyre-envelope, assess and the load-envelope matrix)
+MAX_CONTACT_LENGTH_M = 5.0
 
 
 class ProfileTooShortError(InputError):

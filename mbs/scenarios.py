@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
@@ -24,7 +23,7 @@ from profiles.tables import read_two_columns
 # SPEC section 9 has one definition: the rolls of psd_reference.nonstationary (built from the aircraft
 # file) and the lift formula of psd_reference.aircraft; the time-domain scenarios are views of them
 from psd_reference.aircraft import Aircraft, G, lift_force
-from psd_reference.nonstationary import ROLLS, RunwayRun, roll
+from psd_reference.nonstationary import ROLLS, RunwayRun, roll, uniform_motion
 
 #: a landing run ends when the speed has fallen to this [m/s] (the PSD of a standing aircraft is empty);
 #: a choice of the time-domain runs, which cannot run to rest (the frozen maps stop earlier, by epsilon)
@@ -162,10 +161,8 @@ class Scenario:
         return s, np.where(neg, vl, v), np.where(neg | late, 0.0, a)
 
     def _kinematics(self, t):
-        if self.kind == "constant":
-            return self.v0 * t, np.full_like(t, self.v0), np.zeros_like(t)
-        if self.kind == "uniform":
-            return self.v0 * t + 0.5 * self.accel * t * t, self.v0 + self.accel * t, np.full_like(t, self.accel)
+        if self.kind in ("constant", "uniform"):  # a constant speed is a = 0
+            return uniform_motion(self.v0, self.accel if self.kind == "uniform" else 0.0, t)
         tt, vv = self.table_t, self.table_v
         v = np.interp(t, tt, vv)
         slopes = np.diff(vv) / np.diff(tt)
@@ -220,10 +217,10 @@ class Scenario:
 
 def _lift_model(ac: Aircraft | None, name: str) -> dict:
     """Scenario keywords of the lift model of scenario ``name`` from the aircraft's [aero] (none: no lift)."""
-    if ac is None or ac.aero is None:
-        return {"cl": 0.0 if ac is None else ac.lift_coefficient(name)}
-    return {"cl": ac.lift_coefficient(name), "wing_area_m2": ac.aero["wing_area_m2"],
-            "air_density_kgm3": ac.aero["air_density_kgm3"]}
+    if ac is None:
+        return {"cl": 0.0}
+    model = ac.lift_model(name)
+    return {"cl": model.pop("lift_coefficient"), **model}
 
 
 def taxi(speed: float, duration: float = 120.0, mass_case: str = "taxi", ac: Aircraft | None = None) -> Scenario:
@@ -249,8 +246,8 @@ def from_roll(run: RunwayRun, duration: float | None = None) -> Scenario:
         t_end = (v0 - LANDING_END_SPEED) / -a
     else:
         t_end = float(run.time(run.length_m))
-    return Scenario(name=run.name, kind="uniform", duration=float(duration or t_end), mass_case=run.mass_case,
-                    cl=run.lift_coefficient, v0=v0, accel=a, wing_area_m2=run.wing_area_m2,
+    return Scenario(name=run.name, kind="constant" if a == 0 else "uniform", duration=float(duration or t_end),
+                    mass_case=run.mass_case, cl=run.lift_coefficient, v0=v0, accel=a, wing_area_m2=run.wing_area_m2,
                     air_density_kgm3=run.air_density_kgm3)
 
 

@@ -33,9 +33,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from profiles.errors import InputError
-from psd_reference.aircraft import KMH
 from psd_reference.laws import LINEAR, NONLINEAR
-from psd_reference.pem import DEFAULT_BAND_HZ, REFERENCE_SPEED_KMH
+from psd_reference.pem import DEFAULT_BAND_HZ, REFERENCE_SPEED_MPS
 from psd_reference.processes import interrupt_for
 
 from .model import GEAR_NAMES, MODES, build_model, theta_from_exudyn
@@ -59,7 +58,6 @@ OUTPUT_DT = 1e-3
 #: RK4 step at the reference speed [s]: 0.5 ms keeps max |delta CGA| near 0.2 % of the peak at 100 km/h
 #: (measured against 1/8 of the step); at 1 ms the quadratic strut dampers' tangent damping makes it ~2.5 %
 REFERENCE_STEP = 5e-4
-REFERENCE_SPEED = REFERENCE_SPEED_KMH * KMH
 
 def default_step(max_speed: float, output_dt: float = OUTPUT_DT) -> float:
     """RK4 step [s]: 0.5 ms at 100 km/h, shorter in proportion above it, dividing ``output_dt`` evenly.
@@ -67,7 +65,7 @@ def default_step(max_speed: float, output_dt: float = OUTPUT_DT) -> float:
     The stiffest part of the model is the quadratic strut damper (tangent ``2 C |u|``), whose stroke rates
     grow with the ground speed, and the input's content reaches ``v * 10 cycles/m``.
     """
-    target = REFERENCE_STEP * min(1.0, REFERENCE_SPEED / max(float(max_speed), 1e-9))
+    target = REFERENCE_STEP * min(1.0, REFERENCE_SPEED_MPS / max(float(max_speed), 1e-9))
     ratio = max(1, math.ceil(output_dt / target - 1e-9))
     return output_dt / ratio
 

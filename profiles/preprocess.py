@@ -14,9 +14,13 @@ import scipy  # submodules load on first use (scipy's lazy loading): the CLI sta
 
 from .errors import InputError
 from .profile_io import Profile, ProfileLengthError
+from .synthesis import DEFAULT_BAND
 
 #: a zero-phase high-pass needs the profile to span several cutoff wavelengths
 HIGHPASS_MIN_WAVELENGTHS = 3.0
+#: the default high-pass cutoff wavelength of a replayed or assessed profile [m]: the synthesis band's long
+#: end (1 / 0.01 cycles/m), so that a measured profile enters a run with the content a synthesised one has
+DEFAULT_HIGHPASS_M = 1.0 / DEFAULT_BAND[0]
 
 
 def detrend(profile: Profile) -> Profile:

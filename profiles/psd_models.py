@@ -237,6 +237,8 @@ PRESET_RANGES = {
 }
 
 DEFAULT_PRESET = "asphalt-china"
+#: the two pavements of the 2023 paper (Figs. 5-9: typical Chinese asphalt and cement)
+PAPER_PRESETS = ("asphalt-china", "cement-china")
 
 
 def preset_names() -> list[str]:

@@ -231,13 +231,16 @@ class Aircraft:
                                  f"({', '.join(AERO_FIELDS)})")
         return self.aero[f"cl_{scenario}"]
 
-    def lift(self, speed, cl: float):
-        """Lift at the CG [N] at ground speed ``speed`` [m/s] with lift coefficient ``cl`` (:func:`lift_force`)."""
-        if cl == 0.0:
-            return lift_force(speed, 0.0, 0.0, 0.0)
+    def lift_model(self, scenario: str) -> dict:
+        """The lift model of a scenario from [aero]: ``lift_coefficient`` (:meth:`lift_coefficient`),
+        ``wing_area_m2``, ``air_density_kgm3`` (0 without [aero]: a taxi without lift), the arguments of
+        :func:`lift_force` after the speed (SPEC section 9). The one place a run or a roll gets its lift
+        model from the aircraft file."""
+        cl = self.lift_coefficient(scenario)
         if self.aero is None:
-            raise ParameterError(f"{self.source}: no [aero] section: lift needs {', '.join(AERO_FIELDS[:2])}")
-        return lift_force(speed, cl, self.aero["wing_area_m2"], self.aero["air_density_kgm3"])
+            return {"lift_coefficient": cl, "wing_area_m2": 0.0, "air_density_kgm3": 0.0}
+        return {"lift_coefficient": cl, "wing_area_m2": self.aero["wing_area_m2"],
+                "air_density_kgm3": self.aero["air_density_kgm3"]}
 
     def roll(self, scenario: str) -> dict:
         """The [rolls.<scenario>] parameters of a "takeoff" or "landing" roll (:data:`ROLL_FIELDS`)."""

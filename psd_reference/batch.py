@@ -155,18 +155,15 @@ def batch_variances(samples: dict, geometry, freq, P, chunk: int = 2, workers: i
             bool(strut))
     if workers <= 1 or n < 4 * chunk * workers:
         return _block_variances(samples, 0, n, args)
-    import multiprocessing as mp
+    from .processes import pool_map, start_context
 
-    from .processes import map_in_pool, worker_pool
-
-    if "fork" not in mp.get_all_start_methods():  # pragma: no cover - spawn-only platforms
+    if start_context("fork").get_start_method() != "fork":  # pragma: no cover - spawn-only platforms
         return _block_variances(samples, 0, n, args)
     edges = np.linspace(0, n, workers + 1).astype(int)
     global _FORK_STATE
     _FORK_STATE = (samples, args)  # inherited by the forked workers, nothing pickled
     try:  # the workers end with this process: an interrupt kills them instead of waiting (SPEC 14)
-        with worker_pool(workers, mp_context=mp.get_context("fork")) as pool:
-            parts = list(map_in_pool(pool, _forked_block, edges[:-1], edges[1:]))
+        parts = list(pool_map(_forked_block, edges[:-1], edges[1:], workers=workers, mp_context="fork"))
     finally:
         _FORK_STATE = None
     return np.concatenate(parts, axis=0)

@@ -29,7 +29,6 @@ SPEC.md sections 2, 3, 6, 8, 10. Woodbury M.A. (1950), "Inverting modified matri
 from __future__ import annotations
 
 import dataclasses
-import multiprocessing
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -38,11 +37,11 @@ import scipy  # submodules load on first use (scipy's lazy loading): the CLI sta
 from profiles.errors import InputError
 from profiles.psd_models import DEFAULT_PRESET, PRESET_RANGES, get_preset
 
-from .aircraft import KMH, Aircraft, G, tripod_loads
+from .aircraft import Aircraft, G, tripod_loads
 from .batch import BATCH_RESPONSES, batch_variances, sample_table, trapezoid_weights
 from .linear_model import attachment_vectors, system_matrices
-from .pem import DEFAULT_BAND_HZ, DEFAULT_DF_HZ, REFERENCE_SPEED_KMH, frequency_grid, input_csd, pseudo_excitations
-from .processes import map_in_pool, worker_pool
+from .pem import DEFAULT_BAND_HZ, DEFAULT_DF_HZ, REFERENCE_SPEED_MPS, frequency_grid, input_csd, pseudo_excitations
+from .processes import pool_map
 
 #: parameter groups of SPEC section 10 -> the Aircraft fields they scale (one draw per group)
 STRUCTURAL_GROUPS = {
@@ -58,7 +57,6 @@ RESPONSES = BATCH_RESPONSES
 DEFAULT_SAMPLES = 1000
 DEFAULT_COV = 0.05
 DEFAULT_TRUNCATION = 4.0
-DEFAULT_SPEED = REFERENCE_SPEED_KMH * KMH
 #: samples per job of the full-solve cases: fixed, so results never depend on the number of workers
 BLOCK = 125
 #: how a sample's struts are linearised (SPEC section 10): "fixed" scales Table 2's equivalent K and C (the
@@ -589,7 +587,7 @@ def _relinearised(ac: Aircraft, laws, factors: dict, n: int, geo, freq, P):
 
 
 def factor_variances(ac: Aircraft, factors: dict, linearisation: str = DEFAULT_LINEARISATION,
-                     speed: float = DEFAULT_SPEED, pavement: str = DEFAULT_PRESET, coherence: str = "isotropic",
+                     speed: float = REFERENCE_SPEED_MPS, pavement: str = DEFAULT_PRESET, coherence: str = "isotropic",
                      band=DEFAULT_BAND_HZ, df: float = DEFAULT_DF_HZ, laws=None) -> np.ndarray:
     """PEM band variances (N, 4) of CGA, PSA, NGDLC, MGDLC for given draws ``{group: multipliers (N,)}``.
 
@@ -649,7 +647,7 @@ def _nominal_rows(ac: Aircraft, freq):
 
 
 def monte_carlo_study(ac: Aircraft, samples: int = DEFAULT_SAMPLES, seed: int = 0, cov: float = DEFAULT_COV,
-                      truncation: float = DEFAULT_TRUNCATION, speed: float = DEFAULT_SPEED,
+                      truncation: float = DEFAULT_TRUNCATION, speed: float = REFERENCE_SPEED_MPS,
                       pavement: str = DEFAULT_PRESET, coherence: str = "isotropic", band=DEFAULT_BAND_HZ,
                       df: float = DEFAULT_DF_HZ, random_roughness: bool = False, roughness_params=None,
                       cases=None, workers: int = 1, progress=None,
@@ -741,17 +739,11 @@ def monte_carlo_study(ac: Aircraft, samples: int = DEFAULT_SAMPLES, seed: int = 
 
     _set_context(ctx)
     try:
-        if workers == 1:
-            for case, start, v in map(_run_job, jobs):
-                store(case, start, v)
-        else:
-            # fork shares the context for free; elsewhere the initializer sends it once per worker
-            methods = multiprocessing.get_all_start_methods()
-            mp = multiprocessing.get_context("fork" if "fork" in methods else None)
-            # workers end with this process: an interrupt kills them instead of waiting (SPEC section 14)
-            with worker_pool(workers, mp_context=mp, initializer=_set_context, initargs=(ctx,)) as pool:
-                for case, start, v in map_in_pool(pool, _run_job, jobs):
-                    store(case, start, v)
+        # fork shares the context for free; elsewhere the initializer sends it once per worker; workers end
+        # with this process: an interrupt kills them instead of waiting (SPEC section 14)
+        for case, start, v in pool_map(_run_job, jobs, workers=workers, mp_context="fork",
+                                       initializer=None if workers == 1 else _set_context, initargs=(ctx,)):
+            store(case, start, v)
     finally:
         _CONTEXT.clear()
     var = np.stack([variance[c] for c in cases])

@@ -63,6 +63,22 @@ MAX_GRID_POINTS = 2e7
 
 
 # --------------------------------------------------------------------------- scenarios (SPEC section 9)
+def uniform_motion(v0_mps: float, accel_mps2: float, t) -> tuple:
+    """Position s [m], speed v [m/s] and acceleration [m/s^2] at times t [s] of a uniformly accelerated roll
+    from ``v0_mps`` (SPEC section 9): ``s = v0 t + a t^2 / 2``, ``v = v0 + a t``; a braking roll is held at
+    its stop point once at rest (v = 0, a = 0). The one roll kinematics of the frozen-speed maps
+    (:class:`RunwayRun`) and of the time-domain scenarios (:class:`mbs.scenarios.Scenario`).
+    """
+    t = np.asarray(t, dtype=float)
+    a = np.full_like(t, accel_mps2)
+    v = np.maximum(v0_mps + accel_mps2 * t, 0.0)
+    if accel_mps2 < 0:
+        t_rest = v0_mps / -accel_mps2
+        a = np.where(t >= t_rest, 0.0, a)
+        t = np.minimum(t, t_rest)
+    return v0_mps * t + 0.5 * accel_mps2 * t * t, v, a
+
+
 @dataclass(frozen=True)
 class RunwayRun:
     """A uniformly accelerated ground run ``v(s) = sqrt(v0^2 + 2 a s)`` (SPEC section 9).
@@ -129,15 +145,17 @@ class RunwayRun:
         return (self.speed(s) - self.v0_mps) / self.accel_mps2
 
     def position(self, t):
-        """s(t) = v0 t + a t^2 / 2 [m] (held at the stop point)."""
-        t = np.asarray(t, dtype=float)
-        if self.accel_mps2 < 0:
-            t = np.minimum(t, self.v0_mps / -self.accel_mps2)
-        return self.v0_mps * t + 0.5 * self.accel_mps2 * t * t
+        """s(t) = v0 t + a t^2 / 2 [m] (held at the stop point; :func:`uniform_motion`)."""
+        return uniform_motion(self.v0_mps, self.accel_mps2, t)[0]
 
     def speed_at_time(self, t):
-        t = np.asarray(t, dtype=float)
-        return np.maximum(self.v0_mps + self.accel_mps2 * t, 0.0)
+        """v(t) = v0 + a t [m/s] (0 once at rest; :func:`uniform_motion`)."""
+        return uniform_motion(self.v0_mps, self.accel_mps2, t)[1]
+
+    def position_at_speed(self, v):
+        """Position [m] where the speed is v [m/s]: ``(v^2 - v0^2) / (2 a)`` (a != 0)."""
+        v = np.asarray(v, dtype=float)
+        return (v * v - self.v0_mps**2) / (2.0 * self.accel_mps2)
 
     def lift(self, s):
         """Lift at the CG ``0.5 rho_air S_w CL v(s)^2`` [N] (:func:`psd_reference.aircraft.lift_force`)."""
@@ -166,8 +184,7 @@ def roll(name: str, ac: Aircraft) -> RunwayRun:
         An unknown roll, or an aircraft file without the [rolls] or [aero] it needs (naming the file).
     """
     p = ac.roll(name)
-    aero = {"lift_coefficient": ac.lift_coefficient(name), "wing_area_m2": ac.aero["wing_area_m2"],
-            "air_density_kgm3": ac.aero["air_density_kgm3"]}
+    aero = ac.lift_model(name)
     if name == "takeoff":
         return RunwayRun("takeoff", v0_mps=0.0, accel_mps2=p["accel_mps2"], length_m=p["length_m"],
                          mass_case="takeoff", **aero)

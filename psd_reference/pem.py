@@ -14,7 +14,7 @@ import numpy as np
 from profiles.coherence import check_coherence_kind, wheel_input_csd
 from profiles.errors import InputError
 
-from .aircraft import Aircraft
+from .aircraft import KMH, Aircraft
 from .linear_model import MAIN_RESPONSES, RESPONSES, GearParams, frf_condensed, output_rows, response_key
 
 DEFAULT_BAND_HZ = (0.1, 30.0)
@@ -22,6 +22,11 @@ DEFAULT_DF_HZ = 0.01
 #: the reference taxi speed [km/h] of the 2023 method: Table 2's equivalent gear values hold there (the
 #: gear-law calibration condition), and it is the default of every constant-speed command and study
 REFERENCE_SPEED_KMH = 100.0
+#: the same in m/s (the one conversion of it)
+REFERENCE_SPEED_MPS = REFERENCE_SPEED_KMH * KMH
+#: a bound on ground speeds, far above any aircraft's on the ground [km/h] (every command's and study's
+#: speed check: a value in m/s or mph given as km/h passes, one in knots x 10 does not)
+MAX_SPEED_KMH = 500.0
 #: the largest frequency grid of a PEM: about 40 complex working values per frequency (~1.3 GB)
 MAX_FREQ_POINTS = 2e6
 

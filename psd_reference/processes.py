@@ -7,7 +7,9 @@ the command within 2 s, leave nothing partial and keep what is resumable. The pi
 - :func:`handle_signals` (main process): SIGTERM raises :class:`Terminated`, a ``KeyboardInterrupt``, so
   that every clean-up written for Ctrl-C (staging folders, the kept-samples message) runs for both;
   :func:`exit_status` gives 130 or 143 (128 + the signal number, the shells' convention).
-- :func:`worker_pool`: a ``ProcessPoolExecutor`` whose workers are killed, not waited for, when anything
+- :func:`new_pool` / :func:`worker_pool`: the one process pool of taxisim (the study runner
+  :func:`mbs.studies.runner.run_tasks`, the PEM Monte Carlo, the batched PEM variances and the validation
+  plan all make theirs here; :func:`pool_map` is the ordered map over one), a ``ProcessPoolExecutor`` whose workers are killed, not waited for, when anything
   (a signal included) interrupts the block; waiting in the main thread is in short slices
   (:func:`ordered_results`), because a signal the kernel hands to another thread of the process does not
   wake a wait without a timeout.
@@ -171,14 +173,40 @@ def _worker_init(parent_pid: int, initializer=None, initargs=()) -> None:
         initializer(*initargs)
 
 
+#: the start methods a pool may ask for by name (:func:`start_context`)
+START_METHODS = ("fork", "spawn", "forkserver")
+
+
+def start_context(method=None):
+    """The multiprocessing context of a pool: ``method`` ("fork": the workers inherit this process's
+    memory, nothing pickled; "spawn": fresh interpreters, e.g. numba's threads are not forked) where the
+    platform has it, else the platform's default; a context object is returned as it is; None: the default.
+    """
+    import multiprocessing
+
+    if method is None or not isinstance(method, str):
+        return method
+    if method not in START_METHODS:
+        raise ValueError(f"unknown start method {method!r}; valid: {', '.join(START_METHODS)}")
+    return multiprocessing.get_context(method if method in multiprocessing.get_all_start_methods() else None)
+
+
+def in_worker() -> bool:
+    """Whether this process is a worker of a pool (it has a multiprocessing parent)."""
+    import multiprocessing
+
+    return multiprocessing.parent_process() is not None
+
+
 def new_pool(workers: int, mp_context=None, initializer=None, initargs=()):
     """A ``ProcessPoolExecutor`` of ``workers`` processes set up by :func:`_worker_init`.
 
-    Submit with :func:`submit`, stop with :func:`stop_pool` on an exception (or use :func:`worker_pool`).
+    ``mp_context``: a start method name or a context (:func:`start_context`). Submit with :func:`submit`,
+    stop with :func:`stop_pool` on an exception (or use :func:`worker_pool`).
     """
     from concurrent.futures import ProcessPoolExecutor
 
-    return ProcessPoolExecutor(workers, mp_context=mp_context, initializer=_worker_init,
+    return ProcessPoolExecutor(workers, mp_context=start_context(mp_context), initializer=_worker_init,
                                initargs=(os.getpid(), initializer, tuple(initargs)))
 
 
@@ -237,3 +265,18 @@ def map_in_pool(pool, fn, *iterables):
     results in order as they come."""
     futures = [submit(pool, fn, *args) for args in zip(*iterables)]
     return ordered_results(futures)
+
+
+def pool_map(fn, *iterables, workers: int, mp_context=None, initializer=None, initargs=()):
+    """``map(fn, *iterables)`` over a :func:`worker_pool` of ``workers`` processes, the results in order as
+    they come (a generator; the pool ends with it, killed if the caller stops early or is interrupted).
+
+    ``workers = 1`` maps in this process (after ``initializer(*initargs)``), no pool.
+    """
+    if workers <= 1:
+        if initializer is not None:
+            initializer(*initargs)
+        yield from map(fn, *iterables)
+        return
+    with worker_pool(workers, mp_context=mp_context, initializer=initializer, initargs=initargs) as pool:
+        yield from map_in_pool(pool, fn, *iterables)

@@ -84,7 +84,7 @@ def test_assess_bump_criteria_file_gives_bbi(cli, tmp_path, measured):
 
 def test_profile_iri_writes_segments_and_remainder(cli, tmp_path, measured):
     out = tmp_path / "iri"
-    code, stdout, err = cli("profile", "iri", MEASURED, "--units", "m", "--segment", "20", "--out", out)
+    code, stdout, err = cli("profile", "iri", MEASURED, "--units", "m", "--segment-m", "20", "--out", out)
     assert code == 0, err
     assert {p.name for p in out.iterdir()} == {"iri.csv", "iri.png", "summary.json", MANIFEST}
     rows = _rows(out / "iri.csv")
@@ -113,7 +113,7 @@ def test_profile_iri_and_assess_cut_a_profile_into_the_same_segments(cli, tmp_pa
     z = np.cumsum(rng.normal(0.0, 4e-4, x.size)) + 0.02 * np.exp(-((x - 311.0) / 2.0) ** 2)
     path = tmp_path / "p.txt"
     np.savetxt(path, np.column_stack([x, z]), fmt="%.6f")
-    code, _, err = cli("profile", "iri", path, "--units", "m", "--segment", "100", "--out", tmp_path / "iri")
+    code, _, err = cli("profile", "iri", path, "--units", "m", "--segment-m", "100", "--out", tmp_path / "iri")
     assert code == 0, err
     rows = np.array(_rows(tmp_path / "iri" / "iri.csv")[1:], dtype=float)
     code, _, err = cli("assess", path, "--units", "m", "--speeds", "80", "--no-plots", "--highpass", "0",
@@ -169,8 +169,8 @@ def _short_profile(path, length=100.0):
 
 
 @pytest.mark.parametrize("argv, message", [
-    (["--segment", "600"], "a 600 m segment needs a profile at least 600 m long"),
-    (["--segment", "0"], "--segment must be positive"),
+    (["--segment-m", "600"], "a 600 m segment needs a profile at least 600 m long"),
+    (["--segment-m", "0"], "--segment-m must be positive"),
     (["--takeoff", "--start-station", "5000"], "start station 5000 m is outside the profile (478 to 1022 m)"),
     (["--landing", "--touchdown-station", "100"], "touchdown station 100 m is outside the profile"),
     (["--start-station", "500"], "--start-station is the brake-release station of --takeoff"),
@@ -199,15 +199,15 @@ def test_assess_bad_input_is_exit_2_one_line_nothing_written(cli, tmp_path, argv
 def test_assess_profile_too_short_for_a_straightedge_or_segment(cli, tmp_path):
     prof = _short_profile(tmp_path / "short.txt")
     before = folder_digest(tmp_path)
-    code, _, err = cli("assess", prof, "--units", "m", "--segment", "50", "--straightedge", "110", "3",
+    code, _, err = cli("assess", prof, "--units", "m", "--segment-m", "50", "--straightedge", "110", "3",
                        "--highpass", "0", "--out", tmp_path / "out")
     assert code == 2 and "a 110 m straightedge is longer than the profile (100 m)" in err, err
     code, _, err = cli("assess", prof, "--units", "m", "--out", tmp_path / "out")
     assert code == 2 and "a high-pass at 100 m needs at least 300 m" in err and len(err.strip().splitlines()) == 1
-    code, _, err = cli("profile", "iri", prof, "--units", "m", "--segment", "200", "--out", tmp_path / "out")
+    code, _, err = cli("profile", "iri", prof, "--units", "m", "--segment-m", "200", "--out", tmp_path / "out")
     assert code == 2 and "segment_m=200 m is longer than the analysed profile" in err
-    code, _, err = cli("profile", "iri", prof, "--units", "m", "--segment", "-1", "--out", tmp_path / "out")
-    assert code == 2 and "--segment must be positive" in err
+    code, _, err = cli("profile", "iri", prof, "--units", "m", "--segment-m", "-1", "--out", tmp_path / "out")
+    assert code == 2 and "--segment-m must be positive" in err
     assert folder_digest(tmp_path) == before
 
 
@@ -248,7 +248,7 @@ def test_assess_defaults_to_the_shipped_boeing_curve_and_astm_iri_and_says_so(cl
 def test_profile_iri_method_option_and_console(cli, tmp_path, measured):
     for method in ("astm", "exact"):
         out = tmp_path / method
-        code, stdout, err = cli("profile", "iri", MEASURED, "--units", "m", "--segment", "20", "--iri-method",
+        code, stdout, err = cli("profile", "iri", MEASURED, "--units", "m", "--segment-m", "20", "--iri-method",
                                 method, "--out", out)
         assert code == 0, err
         data = np.array(_rows(out / "iri.csv")[1:], dtype=float)

@@ -62,7 +62,7 @@ def test_fit_band_too_low_for_profile(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "profile is 544 m long" in err and "needs a profile at least 3000 m long" in err
     assert not out.exists()
-    assert main(["profile", "psd", MEASURED, "--units", "m", "--segment", "600", "--out", str(out)]) == 2
+    assert main(["profile", "psd", MEASURED, "--units", "m", "--welch-segment-m", "600", "--out", str(out)]) == 2
     assert "at least 600 m long" in capsys.readouterr().err
 
 

@@ -14,6 +14,7 @@ from psd_reference.nonstationary import (
     memory_time,
     roll,
     scenario_aircraft,
+    uniform_motion,
     variance_confidence_interval,
     window_edges,
     window_prediction,
@@ -224,3 +225,23 @@ def test_window_prediction_weights_time_not_distance():
     assert pred.variance["CGA"][0] == pytest.approx(ref, rel=1e-5)
     distance_mean = np.trapezoid(evo.variance["CGA"], evo.s_m) / 200.0
     assert abs(pred.variance["CGA"][0] / distance_mean - 1) > 1e-3  # the weighting matters
+
+
+def test_uniform_motion_is_the_one_roll_kinematics():
+    """Issue 21: one roll kinematics. From 10 m/s at -2 m/s^2: at 2 s, 16 m and 6 m/s; rest at 5 s after
+    25 m, held there (v = 0, a = 0); from rest at +1.5 m/s^2: 3 m and 3 m/s at 2 s (closed form)."""
+    s, v, a = uniform_motion(10.0, -2.0, np.array([0.0, 2.0, 5.0, 6.0]))
+    np.testing.assert_allclose(s, [0.0, 16.0, 25.0, 25.0], rtol=1e-15)
+    np.testing.assert_allclose(v, [10.0, 6.0, 0.0, 0.0], atol=1e-15)
+    np.testing.assert_array_equal(a, [-2.0, -2.0, 0.0, 0.0])
+    s, v, a = uniform_motion(0.0, 1.5, np.array([2.0]))
+    assert (s[0], v[0], a[0]) == (3.0, 3.0, 1.5)
+    # the roll and the time-domain scenario are views of it: v(s(t)) = sqrt(v0^2 + 2 a s) is v(t)
+    from mbs.scenarios import from_roll
+    run = RunwayRun("landing", v0_mps=61.0, accel_mps2=-1.86, length_m=1000.0, mass_case="landing")
+    t = np.linspace(0.0, 30.0, 61)
+    np.testing.assert_allclose(run.speed(run.position(t)), run.speed_at_time(t), rtol=1e-12, atol=1e-9)
+    sc_s, sc_v, _ = from_roll(run).kinematics(t)
+    np.testing.assert_array_equal(sc_s, run.position(t))
+    np.testing.assert_array_equal(sc_v, run.speed_at_time(t))
+    assert run.position_at_speed(30.0) == pytest.approx((30.0**2 - 61.0**2) / (2 * -1.86), rel=1e-15)

@@ -64,6 +64,30 @@ def test_leaving_the_block_early_kills_the_workers_instead_of_waiting(tmp_path):
     assert all(f.done() for f in futures)
 
 
+def _square_pid(x):
+    return x * x, os.getpid()
+
+
+def test_pool_map_is_the_ordered_map_over_one_pool():
+    """Issue 21: the one pool's ordered map (the PEM Monte Carlo and batch variances use it): the results
+    of map(fn, ...) in order, computed in two other processes; one worker maps in this process."""
+    out = list(P.pool_map(_square_pid, range(20), workers=2, mp_context="fork"))
+    assert [r for r, _ in out] == [x * x for x in range(20)]
+    assert os.getpid() not in {pid for _, pid in out} and len({pid for _, pid in out}) <= 2
+    assert {pid for _, pid in P.pool_map(_square_pid, range(3), workers=1)} == {os.getpid()}
+    assert P.start_context("spawn").get_start_method() == "spawn"
+    assert P.start_context("fork").get_start_method() == "fork"
+    assert P.start_context(FORK) is FORK and P.start_context(None) is None
+    with pytest.raises(ValueError, match="unknown start method 'threads'"):
+        P.start_context("threads")
+    assert not P.in_worker()
+    assert list(P.pool_map(_in_worker, range(2), workers=2, mp_context="fork")) == [True, True]
+
+
+def _in_worker(_):
+    return P.in_worker()
+
+
 def test_a_worker_dies_with_its_parent(tmp_path):
     """SIGKILL of the main process (no clean-up can run): the kernel ends its workers (PR_SET_PDEATHSIG)."""
     script = textwrap.dedent(f"""

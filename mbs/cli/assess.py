@@ -7,15 +7,21 @@ from pathlib import Path
 
 import numpy as np
 
+from ..excitation import MAX_CONTACT_LENGTH_M
 from . import command_help
 from .common import RunFailure, UsageError, at_most, positive
-from .options import (add_aircraft, add_engine, add_out, add_profile_reading, add_workers, read_profile_arg,
-                      reading_options)
+from .options import (
+    add_aircraft,
+    add_engine,
+    add_out,
+    add_profile_reading,
+    add_renamed,
+    add_workers,
+    read_profile_arg,
+    reading_options,
+)
 from .output import safe_output, write_csv, write_json
 from .profile import add_iri_method, grid_note
-
-#: the longest tyre-enveloping length accepted [m] (as ``taxisim run``)
-MAX_CONTACT_LENGTH_M = 5.0
 
 
 def register(sub):
@@ -45,9 +51,9 @@ def register(sub):
     p.add_argument("--pair-tolerance", type=float, default=None, metavar="M",
                    help="a survey: largest misfit [m] between the main-gear track a + b and a pair of lines for "
                         "the aircraft to ride them (default 0.5)")
-    p.add_argument("--segment", type=float, default=DEFAULT_SEGMENT_M,
-                   help=f"section length [m] (default {DEFAULT_SEGMENT_M:g}; complete sections from the first station, "
-                        "the remainder as a shorter last section)")
+    add_renamed(p, "--segment-m", "--segment", "the section length in metres", type=float, default=DEFAULT_SEGMENT_M,
+                metavar="M", help=f"section length [m] (default {DEFAULT_SEGMENT_M:g}; complete sections from the first "
+                                  "station, the remainder as a shorter last section)")
     p.add_argument("--speeds", type=float, nargs="*", default=None, metavar="KMH",
                    help=f"constant replay speeds [km/h] (default {' '.join(f'{v:g}' for v in DEFAULT_SPEEDS_KMH)})")
     p.add_argument("--takeoff", action="store_true", help="also replay a takeoff roll (SPEC section 9)")
@@ -159,7 +165,7 @@ def _check(args) -> None:
     for flag, v in (("--start-station", args.start_station), ("--touchdown-station", args.touchdown_station)):
         if v is not None and not math.isfinite(v):
             raise UsageError(f"{flag} must be a finite station [m], got {v:g}")
-    positive(args.segment, "--segment", "m")
+    positive(args.segment_m, "--segment-m", "m")
     if args.speeds is not None and not args.speeds:
         raise UsageError("--speeds: give at least one speed [km/h], or leave the option out for the default")
     for v in args.speeds or ():
@@ -242,7 +248,7 @@ def run_assess(args) -> int:
         chosen = resolve_criteria(args.criteria, CriteriaContext(args.straightedge_mode, criteria, user, args.iri_limit))
     except CriteriaInputError as err:
         raise UsageError(f"--{err}") from None
-    options = dict(segment_m=args.segment, speeds_kmh=args.speeds if args.speeds is not None else
+    options = dict(segment_m=args.segment_m, speeds_kmh=args.speeds if args.speeds is not None else
                    _default_speeds(), takeoff=args.takeoff, landing=args.landing,
                    start_station_m=args.start_station, touchdown_station_m=args.touchdown_station,
                    aircraft=args.aircraft, engine=args.engine, bump_criteria=criteria,
@@ -267,7 +273,7 @@ def run_assess(args) -> int:
     bump_note = (f"BBI against the {criteria.source}" if criteria is not None
                  else "no BBI (--bump-criteria none): bump H/L only")
     info = res.profile_info
-    title = (f"{Path(args.profile).name}: {info['complete_sections']} sections of {args.segment:g} m"
+    title = (f"{Path(args.profile).name}: {info['complete_sections']} sections of {args.segment_m:g} m"
              + (f" + remainder {info['remainder_m']:g} m" if info["remainder_m"] > 0 else ""))
     with safe_output(args.out, "assess", args.force) as tmp:
         write_sections_csv(tmp / "sections.csv", res.sections, SECTIONS_COMMENT + "\n" + bump_note)
@@ -390,7 +396,7 @@ def run_survey(args) -> int:
     for note in survey.notes:
         print(f"  {note}", flush=True)
     try:
-        res = assess_survey(survey, segment_m=args.segment, speeds_kmh=args.speeds if args.speeds is not None else
+        res = assess_survey(survey, segment_m=args.segment_m, speeds_kmh=args.speeds if args.speeds is not None else
                             _default_speeds(), takeoff=args.takeoff, landing=args.landing,
                             start_station_m=args.start_station, touchdown_station_m=args.touchdown_station,
                             aircraft=args.aircraft, engine=args.engine, bump_criteria=criteria,
@@ -409,7 +415,7 @@ def run_survey(args) -> int:
     bump_note = (f"BBI against the {criteria.source}" if criteria is not None
                  else "no BBI (--bump-criteria none): bump H/L only")
     info = res.profile_info
-    title = (f"survey of {survey.n_lines} lines: {info['complete_sections']} sections of {args.segment:g} m"
+    title = (f"survey of {survey.n_lines} lines: {info['complete_sections']} sections of {args.segment_m:g} m"
              + (f" + remainder {info['remainder_m']:g} m" if info["remainder_m"] > 0 else ""))
     with safe_output(args.out, "assess", args.force) as tmp:
         write_sections_csv(tmp / "sections.csv", res.sections,

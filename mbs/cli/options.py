@@ -6,17 +6,19 @@ bad value with the same one-line message. Defaults are imported from the module 
 """
 from __future__ import annotations
 
+import argparse
+import sys
+
 from profiles.coherence import COHERENCE_KINDS
 from profiles.profile_io import MAX_GAP_M, UNITS_M
 from profiles.psd_models import DEFAULT_PRESET, preset_names
 from psd_reference.aircraft import DEFAULT_AIRCRAFT, MASS_CASES
-from psd_reference.pem import DEFAULT_BAND_HZ, DEFAULT_DF_HZ, REFERENCE_SPEED_KMH, frequency_grid
+from psd_reference.pem import DEFAULT_BAND_HZ, DEFAULT_DF_HZ, MAX_SPEED_KMH, REFERENCE_SPEED_KMH, frequency_grid
 
 from .common import UsageError, choice, positive
 from .output import check_out_folder
 
-#: a bound on ground speeds, far above any aircraft's on the ground [km/h]
-MAX_SPEED_KMH = 500.0
+__all__ = ["MAX_SPEED_KMH"]  # the bound of every --speed (psd_reference.pem), re-exported for the commands
 
 
 def _register(p, check) -> None:
@@ -28,6 +30,30 @@ def check_options(args) -> None:
     """Run the checks the ``add_*`` functions registered for this command (UsageError on a bad value)."""
     for check in getattr(args, "_checks", None) or ():
         check(args)
+
+
+class _DeprecatedSpelling(argparse.Action):
+    """An old spelling of a renamed option: sets the new option's value and says, in one line on stderr,
+    which option replaces it and in which unit."""
+
+    def __init__(self, option_strings, dest, new: str = "", meaning: str = "", **kwargs):
+        super().__init__(option_strings, dest, **kwargs)
+        self.new, self.meaning = new, meaning
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(f"taxisim: warning: {option_string} is deprecated; use {self.new} ({self.meaning})", file=sys.stderr)
+        setattr(namespace, self.dest, values)
+
+
+def add_renamed(p, new: str, old: str, meaning: str, **kwargs) -> None:
+    """Option ``new`` (``kwargs`` as for ``add_argument``), and ``old``, the spelling it replaces, still
+    accepted with a one-line deprecation warning naming ``new`` and its ``meaning`` with the unit
+    (``"the Welch segment length in seconds"``); ``old`` is hidden from the help. Issue 21: ``--segment``
+    meant seconds in ``run`` and metres, of two different things, in ``assess`` and ``profile``."""
+    dest = new.lstrip("-").replace("-", "_")
+    p.add_argument(new, dest=dest, **kwargs)
+    p.add_argument(old, dest=dest, type=kwargs.get("type"), metavar=kwargs.get("metavar"), default=argparse.SUPPRESS,
+                   action=_DeprecatedSpelling, new=new, meaning=meaning, help=argparse.SUPPRESS)
 
 
 def add_aircraft(p, help_extra: str = "") -> None:

@@ -8,14 +8,23 @@ import numpy as np
 
 from profiles.estimation import band_average, check_band, welch_psd
 from profiles.fitting import FIT_MODELS, fit_psd
-from profiles.preprocess import detrend, highpass
+from profiles.preprocess import DEFAULT_HIGHPASS_M, detrend, highpass
 from profiles.profile_io import ProfileLengthError, save_profile
 from profiles.psd_models import get_preset
 from profiles.synthesis import AMPLITUDE_KINDS, DEFAULT_BAND, DEFAULT_DX, DEFAULT_TAPER, synthesize
 
 from . import command_help
 from .common import UsageError, choice, load_aircraft_arg, positive
-from .options import add_aircraft, add_coherence, add_out, add_pavement, add_profile_reading, add_seed, read_profile_arg
+from .options import (
+    add_aircraft,
+    add_coherence,
+    add_out,
+    add_pavement,
+    add_profile_reading,
+    add_renamed,
+    add_seed,
+    read_profile_arg,
+)
 from .output import check_out_file, safe_file, safe_output, write_csv, write_json
 
 
@@ -40,8 +49,8 @@ def _add_input_options(p):
     p.add_argument("--highpass", type=float, metavar="WAVELENGTH",
                    help=f"zero-phase Butterworth high-pass cutoff wavelength [m] after the linear detrend "
                         f"(default {DEFAULT_HIGHPASS_M:g}: removes the vertical alignment; 0 for none)")
-    p.add_argument("--segment", type=float, metavar="M", help="Welch segment length [m] (default: profile/8, "
-                                                               "longer if the band needs it)")
+    add_renamed(p, "--welch-segment-m", "--segment", "the Welch segment length in metres", type=float, metavar="M",
+                help="Welch segment length [m] (default: profile/8, longer if the band needs it)")
     p.add_argument("--confidence", type=float, default=0.95, help="confidence level of the chi-square band")
 
 
@@ -141,7 +150,6 @@ def run_synth(args) -> int:
 
 #: default high-pass cutoff of `profile psd` and `profile fit` [m]: the synthesis band's longest wavelength, so
 #: that a measured profile's vertical alignment (grades, vertical curves) is not estimated as roughness
-DEFAULT_HIGHPASS_M = 1.0 / DEFAULT_BAND[0]
 #: a fit band starts at least this many times the high-pass cutoff frequency (power gain > 99 % there)
 HIGHPASS_BAND_FACTOR = 2.0
 
@@ -190,10 +198,10 @@ def _psd_columns(psd):
 
 def run_psd(args) -> int:
     prof = _load_and_prepare(args)
-    if args.segment is not None and args.segment > prof.length:
-        raise UsageError(f"profile {args.file} is {prof.length:g} m long; --segment {args.segment:g} needs a "
-                         f"profile at least {args.segment:g} m long")
-    psd = welch_psd(prof, args.segment, args.confidence)
+    if args.welch_segment_m is not None and args.welch_segment_m > prof.length:
+        raise UsageError(f"profile {args.file} is {prof.length:g} m long; --welch-segment-m {args.welch_segment_m:g} needs a "
+                         f"profile at least {args.welch_segment_m:g} m long")
+    psd = welch_psd(prof, args.welch_segment_m, args.confidence)
     bands = band_average(psd, 3)
     from profiles.plots import plot_psd, processing_label
     processing = processing_label(prof.provenance)
@@ -225,11 +233,11 @@ def run_fit(args) -> int:
     cutoff = _highpass_cutoff(args)
     n_pass = 0.0 if cutoff is None else HIGHPASS_BAND_FACTOR / cutoff  # lowest frequency the high-pass keeps
     if args.band is None:
-        seg = args.segment or prof.length / 8.0
+        seg = args.welch_segment_m or prof.length / 8.0
         band = (max(DEFAULT_BAND[0], 3.0 / seg, n_pass), min(DEFAULT_BAND[1], 0.8 * 0.5 / prof.dx))
     else:
         band = tuple(args.band)
-    seg = check_band(prof, band, args.segment)
+    seg = check_band(prof, band, args.welch_segment_m)
     if band[0] < n_pass * (1 - 1e-9):
         raise UsageError(f"--band {band[0]:g} {band[1]:g}: the high-pass at {cutoff:g} m attenuates Gd below "
                          f"{n_pass:g} cycles/m ({HIGHPASS_BAND_FACTOR:g}/cutoff); start the band there, or give a "
@@ -262,9 +270,10 @@ def _register_iri(psub):
                                     "writes iri.csv, iri.png and summary.json.")
     i.add_argument("file", help="profile file: taxisim CSV/NPZ, UMTRI ERD, or delimited text")
     add_profile_reading(i)
-    i.add_argument("--segment", type=float, default=DEFAULT_SEGMENT_M, metavar="M",
-                   help=f"segment length [m] (default {DEFAULT_SEGMENT_M:g}); complete segments from the first "
-                        "station, the remainder as a shorter last segment with its own row (as assess's sections)")
+    add_renamed(i, "--segment-m", "--segment", "the IRI segment length in metres", type=float,
+                default=DEFAULT_SEGMENT_M, metavar="M",
+                help=f"segment length [m] (default {DEFAULT_SEGMENT_M:g}); complete segments from the first "
+                     "station, the remainder as a shorter last segment with its own row (as assess's sections)")
     i.add_argument("--track", type=int, default=0, help="track (elevation column) to analyse (default 0)")
     add_iri_method(i)
     add_out(i, "taxisim-out/iri")
@@ -274,16 +283,16 @@ def _register_iri(psub):
 def run_iri(args) -> int:
     from profiles.indices import SEGMENT_RULE, iri
 
-    positive(args.segment, "--segment", "m")
+    positive(args.segment_m, "--segment-m", "m")
     if not Path(args.file).is_file():
         raise UsageError(f"{args.file}: no such file")
     prof = read_profile_arg(args, args.file)
     if not 0 <= args.track < prof.ntracks:
         raise UsageError(f"--track {args.track}: {args.file} has {prof.ntracks} track(s)")
-    res = iri(prof, segment_m=args.segment, track=args.track, method=args.iri_method)
+    res = iri(prof, segment_m=args.segment_m, track=args.track, method=args.iri_method)
     start, end, values = res.segments()  # the remainder, if any, last (SEGMENT_RULE, as assess)
     reading = {k: prof.provenance[k] for k in ("filled", "gaps", "resampled", "processing") if k in prof.provenance}
-    summary = {"file": str(args.file), "track": args.track, "segment_m": args.segment, "reading": reading,
+    summary = {"file": str(args.file), "track": args.track, "segment_m": args.segment_m, "reading": reading,
                "n_segments": int(res.iri_m_per_km.size), **res.as_dict(),
                "mean_segment_m_per_km": float(np.mean(res.iri_m_per_km)),
                "max_segment_m_per_km": float(np.max(values)),  # the remainder included, as in assess
@@ -293,12 +302,12 @@ def run_iri(args) -> int:
     from ..plots.assess import plot_iri
     with safe_output(args.out, "profile iri", args.force) as tmp:
         write_csv(tmp / "iri.csv", {"start_m": start, "end_m": end, "length_m": end - start, "iri_m_per_km": values},
-                  f"IRI of {args.file} track {args.track} [m/km]: complete {args.segment:g} m segments from the first "
+                  f"IRI of {args.file} track {args.track} [m/km]: complete {args.segment_m:g} m segments from the first "
                   f"station" + (f", then the remainder {res.remainder_m:g} m, a shorter segment of its own (last row)"
                                 if res.remainder_m > 0 else "") + f"; overall {res.overall_m_per_km:.4g} m/km")
         write_json(tmp / "summary.json", summary)
-        plot_iri(res, f"IRI ({res.method}) of {Path(args.file).name}, {args.segment:g} m segments").savefig(tmp / "iri.png", dpi=110)
-    print(f"{args.out}: iri.csv, iri.png, summary.json; {res.iri_m_per_km.size} segments of {args.segment:g} m"
+        plot_iri(res, f"IRI ({res.method}) of {Path(args.file).name}, {args.segment_m:g} m segments").savefig(tmp / "iri.png", dpi=110)
+    print(f"{args.out}: iri.csv, iri.png, summary.json; {res.iri_m_per_km.size} segments of {args.segment_m:g} m"
           + (f" + the remainder {res.remainder_m:g} m ({res.remainder_m_per_km:.3f} m/km, its own row)"
              if res.remainder_m > 0 else ", no remainder")
           + f", overall {res.overall_m_per_km:.3f} m/km, max {summary['max_segment_m_per_km']:.3f} m/km at "

@@ -22,6 +22,7 @@ from .options import (
     add_out,
     add_pavement,
     add_profile_reading,
+    add_renamed,
     add_seed,
     add_speed,
     read_profile_arg,
@@ -90,9 +91,9 @@ def register(sub):
                    help="RK4 step [s], dividing 1 ms (default 0.5 ms at up to 100 km/h, shorter above)")
     p.add_argument("--tyre-envelope", type=float, default=None, metavar="LC",
                    help="tyre enveloping: moving average of each track over LC [m] (PEM uses sinc^2)")
-    p.add_argument("--segment", type=float, default=None,
-                   help=f"Welch segment length [s] (default {DEFAULT_SEGMENT_S:g}, or a quarter of a record "
-                        f"shorter than {4 * DEFAULT_SEGMENT_S:g} s)")
+    add_renamed(p, "--segment-s", "--segment", "the Welch segment length in seconds", type=float, default=None,
+                metavar="S", help=f"Welch segment length [s] (default {DEFAULT_SEGMENT_S:g}, or a quarter of a "
+                                  f"record shorter than {4 * DEFAULT_SEGMENT_S:g} s)")
     p.add_argument("--threshold", action="append", default=[], metavar="NAME=VALUE",
                    help="count exceedances of |NAME| > VALUE (band-limited and full record), repeatable; NAME "
                         f"one of {', '.join(THRESHOLD_NAMES)}; a g suffix for CGA/PSA (e.g. PSA=0.3g); "
@@ -399,7 +400,7 @@ def run_cli(args) -> int:
     _refuse_conflicts(args)
     if args.step is not None:
         positive(args.step, "--step", "s")
-    positive(args.segment, "--segment", "s")
+    positive(args.segment_s, "--segment-s", "s")
     thresholds = [parse_threshold(t) for t in args.threshold]
     from ..loadspectra import check_sn_slope
     args.sn_slope = check_sn_slope(args.sn_slope)
@@ -442,7 +443,7 @@ def run_cli(args) -> int:
     except simulate.SimulationError as err:
         raise RunFailure(str(err)) from None
     from ..statistics import cockpit_thresholds
-    stats = result.statistics(segment_s=args.segment, thresholds=(*cockpit_thresholds(), *thresholds))
+    stats = result.statistics(segment_s=args.segment_s, thresholds=(*cockpit_thresholds(), *thresholds))
 
     pem = None
     pem_note = None

@@ -52,11 +52,11 @@ import numpy as np
 
 from profiles import indices
 from profiles.errors import InputError, positive_number
+from profiles.preprocess import DEFAULT_HIGHPASS_M
 from profiles.profile_io import Profile
-from profiles.synthesis import DEFAULT_BAND
 from psd_reference.aircraft import DEFAULT_AIRCRAFT, KMH, G
 from psd_reference.laws import NONLINEAR
-from psd_reference.pem import DEFAULT_BAND_HZ
+from psd_reference.pem import DEFAULT_BAND_HZ, MAX_SPEED_KMH
 
 from ..statistics import COCKPIT_LIMIT_G, band_limit
 from .criteria import CRITERION_SOURCE_CGA, CRITERION_SOURCE_PSA, DEFAULT_CRITERIA, CriteriaContext, resolve_criteria  # noqa: F401 (the sources, re-exported)
@@ -65,8 +65,6 @@ from .criteria import CRITERION_SOURCE_CGA, CRITERION_SOURCE_PSA, DEFAULT_CRITER
 DEFAULT_SEGMENT_M = 100.0
 #: default constant replay speeds [km/h]
 DEFAULT_SPEEDS_KMH = (40.0, 80.0, 120.0)
-#: default replay high-pass cutoff wavelength [m] (as ``taxisim run``: the synthesis band's long end)
-DEFAULT_HIGHPASS_M = 1.0 / DEFAULT_BAND[0]
 #: cockpit / CG vertical acceleration criterion [g] (SPEC section 13; its one definition is mbs.statistics')
 CRITERION_G = COCKPIT_LIMIT_G
 #: default straightedge definition (docs/INDICES.md section 2)
@@ -82,8 +80,6 @@ EXTENSION_FLAT_M = 25.0
 EXTENSION_BLEND_M = 100.0
 #: distance the mains roll beyond the last station before a run ends [m]
 RUN_OUT_M = 100.0
-#: fastest accepted replay speed [km/h]
-MAX_SPEED_KMH = 500.0
 #: number of sections ranked in the report by default
 DEFAULT_RANKED = 10
 #: how a profile is cut into sections (report.md, summary.json, README)
@@ -887,6 +883,25 @@ def assess(profile: Profile, *, segment_m: float = DEFAULT_SEGMENT_M, speeds_kmh
                         timing={k: round(v, 3) for k, v in timing.items()})
 
 
+def _rolls_text(ac) -> str:
+    """The takeoff and landing rolls of the report, from the aircraft file's [rolls] and [aero] (SPEC section
+    9; no aircraft number in code)."""
+    from psd_reference.nonstationary import roll
+
+    from ..scenarios import LANDING_END_SPEED
+
+    try:
+        to, la = roll("takeoff", ac), roll("landing", ac)
+    except InputError:
+        return "Takeoff and landing rolls: not available for this aircraft file (no [rolls] or [aero])."
+    return (f"Takeoff: from rest with the main gear at the start station, +{to.accel_mps2:g} m/s^2, lift CL "
+            f"{to.lift_coefficient:g}, to {to.length_m:g} m. Landing: from {la.v0_mps / KMH:.0f} km/h with the main "
+            f"gear at the touchdown station, {la.accel_mps2:g} m/s^2, CL {la.lift_coefficient:g}, starting in static "
+            f"equilibrium under that lift (no sink rate, no touchdown impact), to {LANDING_END_SPEED:g} m/s (the "
+            f"rolls of the aircraft file {ac.source_label}; the shipped B737-800's are those of Hou et al. 2023, "
+            "Appl. Sci. 13, 7386, its lift coefficients taxisim's assumption).")
+
+
 def _assumptions(ac, aircraft, acs, engine, band, contact_length_m, highpass_m, replay, info, mode, criteria,
                  iri_definition) -> list:
     masses = ", ".join(f"{case} {a.Ms:,.0f} kg" for case, a in sorted(acs.items()))
@@ -916,10 +931,7 @@ def _assumptions(ac, aircraft, acs, engine, band, contact_length_m, highpass_m, 
         "edge transients fall on the extensions, whose outer ends are then made level. Taxi runs start with "
         "every wheel on the level start of the run-up in static equilibrium (the exact steady state at constant "
         f"speed), settle over the run-up, and end with the mains {RUN_OUT_M:g} m past the last station.",
-        ("Takeoff: from rest with the main gear at the start station, +1.04 m/s^2, lift CL 0.4, to 2500 m. "
-        "Landing: from 220 km/h with the main gear at the touchdown station, -1.86 m/s^2, CL 0.1, starting in "
-        "static equilibrium under that lift (no sink rate, no touchdown impact), to 1 m/s (the rolls of Hou et al. "
-        "2023, Appl. Sci. 13, 7386; the lift coefficients are taxisim's assumption). A roll is cut when the mains "
+        (f"{_rolls_text(ac)} A roll is cut when the mains "
         f"are {RUN_OUT_M:g} m past the last station: on a profile shorter than the roll only its first part is "
         "analysed, and Runs above gives the speeds covered and the cut."),
         f"Indices on track {info['index_track']} of the profile as read"

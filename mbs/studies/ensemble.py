@@ -192,13 +192,9 @@ def exudyn_scenario(run: RunwayRun):
 
     A landing ends 0.5 s before rest (v = 0.93 m/s), a takeoff at the run length.
     """
-    from ..scenarios import Scenario
+    from ..scenarios import from_roll
 
-    duration = run.duration_s - (0.5 if run.accel_mps2 < 0 else 0.0)
-    kind = "constant" if run.accel_mps2 == 0 else "uniform"
-    return Scenario(name=run.name, kind=kind, duration=float(duration), mass_case=run.mass_case,
-                    cl=run.lift_coefficient, v0=run.v0_mps, accel=run.accel_mps2, wing_area_m2=run.wing_area_m2,
-                    air_density_kgm3=run.air_density_kgm3)
+    return from_roll(run, run.duration_s - (0.5 if run.accel_mps2 < 0 else 0.0))
 
 
 def simulate_time_domain(ac: Aircraft, run: RunwayRun, excitation, mode: str = LINEAR, engine: str = "exudyn",

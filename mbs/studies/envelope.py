@@ -61,11 +61,15 @@ else:  # pragma: no cover
 import numpy as np
 
 from profiles.errors import InputError
+from profiles.preprocess import DEFAULT_HIGHPASS_M
+from profiles.psd_models import DEFAULT_PRESET
 from psd_reference.aircraft import DEFAULT_AIRCRAFT, GEAR_NAMES, KMH, MASS_CASES
 from psd_reference.laws import LINEAR, NONLINEAR
-from psd_reference.pem import DEFAULT_BAND_HZ, REFERENCE_SPEED_KMH
+from psd_reference.pem import DEFAULT_BAND_HZ, MAX_SPEED_KMH, REFERENCE_SPEED_KMH
+from psd_reference.processes import in_worker
 
 # StudyMismatch, ResultsFileError: what a resume can refuse (part of this module's API)
+from ..excitation import MAX_CONTACT_LENGTH_M
 from .runner import ResultsFileError, StudyMismatch, read_records, run_resumable  # noqa: F401
 
 FORMAT = "taxisim-loads-envelope"
@@ -75,12 +79,6 @@ KIND = "load-envelope"
 DEFAULT_DURATION_S = 60.0
 #: the shortest analysed time: one period of the band's lower edge (as taxisim run)
 MIN_DURATION_S = 1.0 / DEFAULT_BAND_HZ[0]
-#: a bound on ground speeds [km/h] (as the --speed of every command)
-MAX_SPEED_KMH = 500.0
-#: default replay high-pass cutoff wavelength [m] (as taxisim run --highpass)
-DEFAULT_HIGHPASS_M = 100.0
-#: the longest tyre-enveloping length [m] (a tyre's contact length is well below a metre; as taxisim run)
-MAX_CONTACT_LENGTH_M = 5.0
 #: cases per compiled batch call (a chunk of the runner is one batch)
 BATCH_CASES = 16
 
@@ -290,7 +288,7 @@ class Matrix:
     scenarios: tuple = ("taxi",)
     speeds_kmh: tuple = (REFERENCE_SPEED_KMH,)
     mass_cases: tuple = ("taxi",)
-    pavements: tuple = ("asphalt-china",)
+    pavements: tuple = (DEFAULT_PRESET,)
     seeds: tuple = (1,)
     profiles: tuple = ()
     events: tuple = ((),)
@@ -602,8 +600,7 @@ def run_case_batch(tasks: list) -> list:
     # top of the workers would only oversubscribe the cores, and a batch of cases on distinct roads would
     # only copy their road pieces into one array; in the main process (--workers 1) the cases of a batch
     # share the cores in one prange call
-    import multiprocessing
-    worker = multiprocessing.parent_process() is not None
+    worker = in_worker()
     try:
         return simulate.run_batch(specs, engine="fast", reduce=case_extremes,
                                   max_runs=1 if worker else len(specs), parallel=False if worker else None)

@@ -35,12 +35,12 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from profiles.errors import InputError
+from profiles.psd_models import DEFAULT_PRESET
 from psd_reference.aircraft import DEFAULT_AIRCRAFT
 from psd_reference.laws import NONLINEAR
 from psd_reference.linear_model import response_key
 from psd_reference.montecarlo import (
     DEFAULT_COV,
-    DEFAULT_SPEED,
     DEFAULT_TRUNCATION,
     GROUPS,
     RESPONSES,
@@ -52,6 +52,7 @@ from psd_reference.montecarlo import (
     sample_statistics,
     truncated_normal,
 )
+from psd_reference.pem import REFERENCE_SPEED_MPS
 
 # StudyMismatch, ResultsFileError: part of this module's API
 from .runner import ResultsFileError, StudyMismatch, read_records, run_resumable  # noqa: F401
@@ -101,7 +102,7 @@ class NonlinearStudy:
     cov: float = DEFAULT_COV
     truncation: float = DEFAULT_TRUNCATION
     profile: str = "fixed"
-    run: dict = field(default_factory=lambda: {"speed_mps": DEFAULT_SPEED})
+    run: dict = field(default_factory=lambda: {"speed_mps": REFERENCE_SPEED_MPS})
 
     def __post_init__(self):
         object.__setattr__(self, "cases", tuple(self.cases))
@@ -282,8 +283,8 @@ def collect(study: NonlinearStudy, records: dict) -> NonlinearResult:
 
 # ------------------------------------------------------------------------------------- the Exudyn run
 #: defaults of a sample's run (SPEC section 10: 100 km/h on the default pavement; section 11: lead-in)
-DEFAULT_RUN = {"aircraft": DEFAULT_AIRCRAFT, "mass_case": "taxi", "speed_mps": DEFAULT_SPEED,
-               "pavement": "asphalt-china", "duration_s": 70.0, "mode": NONLINEAR, "engine": "fast"}
+DEFAULT_RUN = {"aircraft": DEFAULT_AIRCRAFT, "mass_case": "taxi", "speed_mps": REFERENCE_SPEED_MPS,
+               "pavement": DEFAULT_PRESET, "duration_s": 70.0, "mode": NONLINEAR, "engine": "fast"}
 
 
 

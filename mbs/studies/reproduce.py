@@ -35,7 +35,7 @@ import numpy as np
 
 from profiles.errors import InputError
 from profiles.profile_io import MEASURED_PROFILE
-from profiles.psd_models import CementPSD, get_preset
+from profiles.psd_models import PAPER_PRESETS, CementPSD, get_preset
 from profiles.synthesis import DEFAULT_BAND
 from psd_reference.aircraft import DEFAULT_AIRCRAFT, KMH, load_aircraft
 from psd_reference.laws import NONLINEAR
@@ -48,14 +48,13 @@ from psd_reference.montecarlo import (
     monte_carlo_study,
 )
 from psd_reference.nonstationary import ROLLS, evolutionary_psd, roll, scenario_aircraft
-from psd_reference.pem import REFERENCE_SPEED_KMH, pem_response
+from psd_reference.pem import REFERENCE_SPEED_MPS, pem_response
 
 PAPER = "Hou et al. (2023), Appl. Sci. 13, 7386"
 #: the measured profile of the Fig. 5 analogue (a road, not the paper's runways; see profiles/data/README.md)
 SHIPPED_PROFILE = MEASURED_PROFILE
-PAVEMENTS = ("asphalt-china", "cement-china")
+PAVEMENTS = PAPER_PRESETS
 FIT_MODELS = ("asphalt", "cement")
-SPEED_MPS = REFERENCE_SPEED_KMH * KMH
 RESPONSES = MAIN_RESPONSES
 SINGLE_GROUPS = tuple(STRUCTURAL_GROUPS)
 ENGINE = "fast"
@@ -884,7 +883,7 @@ def wheelbase_zero_m(freq: float, name: str = "takeoff") -> float:
     ``v = 2 freq (d + e)``."""
     run, ac = paper_roll(name), roll_aircraft(name)
     v = 2.0 * float(freq) * (ac.d + ac.e)
-    return float((v * v - run.v0_mps**2) / (2.0 * run.accel_mps2))
+    return float(run.position_at_speed(v))
 
 
 def finding_takeoff_dip(rolls: RollResponses, wi: WhatIfs | None) -> Finding:
@@ -1264,7 +1263,7 @@ def cement_step_hz(speed: float) -> float:
 def taxi_pem(coherence: str = "isotropic", ac=None) -> dict:
     """Fig. 6 by the PEM: ``{pavement: PEMResult}`` at 100 km/h, taxi mass, 0.1-30 Hz, 0.01 Hz."""
     ac = ac or load_aircraft(DEFAULT_AIRCRAFT, "taxi")
-    return {p: pem_response(ac, get_preset(p), SPEED_MPS, coherence=coherence, pavement_name=p) for p in PAVEMENTS}
+    return {p: pem_response(ac, get_preset(p), REFERENCE_SPEED_MPS, coherence=coherence, pavement_name=p) for p in PAVEMENTS}
 
 
 def taxi_spectra(plan: Plan, pem: dict) -> TaxiSpectra:
@@ -1273,7 +1272,7 @@ def taxi_spectra(plan: Plan, pem: dict) -> TaxiSpectra:
     from ..statistics import response_statistics
 
     ac = load_aircraft(DEFAULT_AIRCRAFT, "taxi")
-    sc = scenarios.taxi(SPEED_MPS, duration=plan.taxi_duration_s)
+    sc = scenarios.taxi(REFERENCE_SPEED_MPS, duration=plan.taxi_duration_s)
     psd = {p: {k: [] for k in RESPONSES} for p in PAVEMENTS}
     rms = {p: {k: [] for k in RESPONSES} for p in PAVEMENTS}
     freq = dof = None
@@ -1286,11 +1285,11 @@ def taxi_spectra(plan: Plan, pem: dict) -> TaxiSpectra:
             for k in RESPONSES:
                 psd[p][k].append(st.psd[response_key(k)])
                 rms[p][k].append(st.rms[response_key(k)])
-    return TaxiSpectra(speed_mps=SPEED_MPS, pem=pem, welch_freq=freq,
+    return TaxiSpectra(speed_mps=REFERENCE_SPEED_MPS, pem=pem, welch_freq=freq,
                        welch_psd={p: {k: np.array(v) for k, v in d.items()} for p, d in psd.items()}, welch_dof=dof,
                        welch_rms={p: {k: np.array(v) for k, v in d.items()} for p, d in rms.items()},
                        seeds=tuple(plan.taxi_seeds), duration_s=plan.taxi_duration_s,
-                       step_hz=cement_step_hz(SPEED_MPS))
+                       step_hz=cement_step_hz(REFERENCE_SPEED_MPS))
 
 
 def frozen_rolls(coherence: str = "isotropic", xp=None, responses=RESPONSES) -> dict:

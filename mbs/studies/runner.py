@@ -45,7 +45,8 @@ def run_tasks(fn, tasks, executor=None, workers: int = 1, progress=None, on_resu
     on_result : callable(task, result), optional
         Called in this process as each task finishes, in finishing order (e.g. to append the result to a
         file); an exception from it stops the run like an interrupt.
-    mp_context : multiprocessing context of the pool made here (default: the platform's)
+    mp_context : multiprocessing context or start method name of the pool made here (default: the
+        platform's; :func:`psd_reference.processes.start_context`)
 
     Returns
     -------
@@ -271,8 +272,7 @@ def run_resumable(tasks, path, header: dict, record_of, fn=None, batch_fn=None, 
             size = max(1, min(int(batch_size), -(-len(todo) // (4 * max(1, workers)))))
             chunks = [todo[i:i + size] for i in range(0, len(todo), size)]
             if mp_context is None and executor is None and workers > 1:
-                import multiprocessing as mp
-                mp_context = mp.get_context("spawn")
+                mp_context = "spawn"
             run_tasks(batch_fn, chunks, executor=executor, workers=workers, on_result=record_chunk,
                       mp_context=mp_context)
     return read_records(path, header, kind=kind)

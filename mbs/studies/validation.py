@@ -27,12 +27,12 @@ import numpy as np
 import scipy  # submodules load on first use (scipy's lazy loading): the CLI starts without them
 
 from profiles.estimation import chi2_band
-from profiles.psd_models import ScaledPSD, get_preset
+from profiles.psd_models import DEFAULT_PRESET, PAPER_PRESETS, ScaledPSD, get_preset
 from profiles.synthesis import DEFAULT_BAND
 from psd_reference.aircraft import DEFAULT_AIRCRAFT, KMH, load_aircraft
 from psd_reference.laws import LINEAR, NONLINEAR
 from psd_reference.linear_model import MAIN_RESPONSES, response_key
-from psd_reference.pem import DEFAULT_BAND_HZ, band_variance, pem_response
+from psd_reference.pem import DEFAULT_BAND_HZ, REFERENCE_SPEED_KMH, band_variance, pem_response
 from psd_reference.statlin import statistical_linearisation
 
 from ..spectra import (
@@ -50,7 +50,7 @@ COMPARE_BAND_HZ = (0.2, 20.0)  # Welch bins compared with the PEM (issue 5)
 CONFIDENCE = 0.95
 STROKES = ("stroke_n", "stroke_r", "stroke_l")
 
-PAVEMENTS = ("asphalt-china", "cement-china")
+PAVEMENTS = PAPER_PRESETS
 SPEEDS_KMH = (50.0, 100.0, 200.0)
 COHERENCES = ("isotropic", "full", "independent")
 SCALES = (0.25, 0.5, 1.0, 2.0, 4.0)
@@ -65,15 +65,15 @@ class Plan:
     linear_duration_s: float
     nonlinear_duration_s: float
     seeds: tuple
-    nonlinear_pavement: str = "asphalt-china"
+    nonlinear_pavement: str = DEFAULT_PRESET
     engine: str = "exudyn"  # the model of record; "fast" for the compiled engine (SPEC section 12)
 
 
 FULL_PLAN = Plan(linear=tuple((p, v, c) for p in PAVEMENTS for v in SPEEDS_KMH for c in COHERENCES),
                  nonlinear=tuple((s, v) for v in SPEEDS_KMH for s in SCALES),
                  linear_duration_s=310.0, nonlinear_duration_s=310.0, seeds=(1, 2))
-QUICK_PLAN = Plan(linear=(("asphalt-china", 100.0, "isotropic"), ("cement-china", 100.0, "isotropic")),
-                  nonlinear=tuple((s, 100.0) for s in SCALES),
+QUICK_PLAN = Plan(linear=tuple((p, REFERENCE_SPEED_KMH, "isotropic") for p in PAPER_PRESETS),
+                  nonlinear=tuple((s, REFERENCE_SPEED_KMH) for s in SCALES),
                   linear_duration_s=130.0, nonlinear_duration_s=130.0, seeds=(1,))
 
 
@@ -148,7 +148,7 @@ def linear_condition(pavement: str, speed_kmh: float, coherence: str, duration: 
     return out
 
 
-def nonlinear_condition(scale: float, speed_kmh: float, duration: float, seeds, pavement: str = "asphalt-china",
+def nonlinear_condition(scale: float, speed_kmh: float, duration: float, seeds, pavement: str = DEFAULT_PRESET,
                         aircraft: str = DEFAULT_AIRCRAFT, engine: str = "exudyn") -> dict:
     """Nonlinear Exudyn vs the statistically linearised PEM at one roughness scale and speed."""
     ac = load_aircraft(aircraft, "taxi")
@@ -203,14 +203,11 @@ def run_plan(plan: Plan, workers: int = 1, progress=None) -> dict:
     ``progress`` is called with each finished condition (a tqdm ``update``-style callable). Dispatch:
     :func:`mbs.studies.runner.run_tasks` (results in plan order whatever the workers).
     """
-    import multiprocessing as mp
-
     jobs = [("linear", (p, v, c, plan.linear_duration_s, plan.seeds, DEFAULT_AIRCRAFT, plan.engine))
             for p, v, c in plan.linear]
     jobs += [("nonlinear", (s, v, plan.nonlinear_duration_s, plan.seeds, plan.nonlinear_pavement, DEFAULT_AIRCRAFT,
                             plan.engine)) for s, v in plan.nonlinear]
-    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
-    done = run_tasks(_job, jobs, workers=workers, progress=progress, mp_context=ctx)
+    done = run_tasks(_job, jobs, workers=workers, progress=progress, mp_context="fork")
     linear, nonlinear = {}, []
     for kind, args, res in done:
         if kind == "linear":
