@@ -14,16 +14,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
 from profiles.errors import InputError
+from profiles.tables import read_two_columns
 
 # SPEC section 9 has one definition: the rolls of psd_reference.nonstationary (built from the aircraft
 # file) and the lift formula of psd_reference.aircraft; the time-domain scenarios are views of them
 from psd_reference.aircraft import Aircraft, G, lift_force
-from psd_reference.nonstationary import ROLLS, RunwayRun, roll
+from psd_reference.nonstationary import ROLLS, RunwayRun, roll, uniform_motion
 
 #: a landing run ends when the speed has fallen to this [m/s] (the PSD of a standing aircraft is empty);
 #: a choice of the time-domain runs, which cannot run to rest (the frozen maps stop earlier, by epsilon)
@@ -45,6 +45,8 @@ LEAD_IN_AT_REST_S = 2.0
 #: of the statistics (mbs.statistics.band_limit) needs the record's future; with 2 s of it the window's
 #: last samples are filtered like the others (white noise: end error 0.7 rms without, < 0.05 rms with)
 RUN_OUT_S = 2.0
+#: the columns of a speed history file (``--speed-file``)
+SPEED_HISTORY_COLUMNS = ("t [s]", "v [m/s]")
 
 
 def settling_lead_in(v0: float) -> float:
@@ -159,10 +161,8 @@ class Scenario:
         return s, np.where(neg, vl, v), np.where(neg | late, 0.0, a)
 
     def _kinematics(self, t):
-        if self.kind == "constant":
-            return self.v0 * t, np.full_like(t, self.v0), np.zeros_like(t)
-        if self.kind == "uniform":
-            return self.v0 * t + 0.5 * self.accel * t * t, self.v0 + self.accel * t, np.full_like(t, self.accel)
+        if self.kind in ("constant", "uniform"):  # a constant speed is a = 0
+            return uniform_motion(self.v0, self.accel if self.kind == "uniform" else 0.0, t)
         tt, vv = self.table_t, self.table_v
         v = np.interp(t, tt, vv)
         slopes = np.diff(vv) / np.diff(tt)
@@ -217,10 +217,10 @@ class Scenario:
 
 def _lift_model(ac: Aircraft | None, name: str) -> dict:
     """Scenario keywords of the lift model of scenario ``name`` from the aircraft's [aero] (none: no lift)."""
-    if ac is None or ac.aero is None:
-        return {"cl": 0.0 if ac is None else ac.lift_coefficient(name)}
-    return {"cl": ac.lift_coefficient(name), "wing_area_m2": ac.aero["wing_area_m2"],
-            "air_density_kgm3": ac.aero["air_density_kgm3"]}
+    if ac is None:
+        return {"cl": 0.0}
+    model = ac.lift_model(name)
+    return {"cl": model.pop("lift_coefficient"), **model}
 
 
 def taxi(speed: float, duration: float = 120.0, mass_case: str = "taxi", ac: Aircraft | None = None) -> Scenario:
@@ -246,8 +246,8 @@ def from_roll(run: RunwayRun, duration: float | None = None) -> Scenario:
         t_end = (v0 - LANDING_END_SPEED) / -a
     else:
         t_end = float(run.time(run.length_m))
-    return Scenario(name=run.name, kind="uniform", duration=float(duration or t_end), mass_case=run.mass_case,
-                    cl=run.lift_coefficient, v0=v0, accel=a, wing_area_m2=run.wing_area_m2,
+    return Scenario(name=run.name, kind="constant" if a == 0 else "uniform", duration=float(duration or t_end),
+                    mass_case=run.mass_case, cl=run.lift_coefficient, v0=v0, accel=a, wing_area_m2=run.wing_area_m2,
                     air_density_kgm3=run.air_density_kgm3)
 
 
@@ -262,46 +262,25 @@ def landing(ac: Aircraft, duration: float | None = None) -> Scenario:
 
 
 def read_speed_history(path) -> tuple:
-    """Read a speed history: two columns t [s], v [m/s] (comma or whitespace separated, '#' comments).
+    """Read a speed history: two columns t [s], v [m/s] (:func:`profiles.tables.read_two_columns`: comma,
+    semicolon, tab or whitespace separated, '#' comments, an optional header line, UTF-8 or Latin-1).
 
     Raises
     ------
-    ValueError
-        Naming the file: unreadable, fewer than 2 rows, times not strictly increasing from 0 or later,
-        negative or non-finite speeds.
+    InputError
+        Naming the file (and the line and column): unreadable or binary, fewer than 2 rows, a field that is
+        not a finite number, times not strictly increasing, negative speeds.
     """
-    path = Path(path)
-    try:
-        text = path.read_text()
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read speed history: {exc.strerror or exc}") from None
-    except UnicodeDecodeError:
-        raise InputError(f"{path}: not a text file; a speed history has two columns t [s], v [m/s]") from None
-    rows = []
-    for k, line in enumerate(text.splitlines(), 1):
-        line = line.split("#", 1)[0].strip()
-        if not line:
-            continue
-        parts = line.replace(",", " ").split()
-        try:
-            vals = [float(p) for p in parts]
-        except ValueError:
-            if not rows:  # a header line
-                continue
-            raise InputError(f"{path}:{k}: expected two numbers (t [s], v [m/s]), got {line!r}") from None
-        if len(vals) != 2:
-            raise InputError(f"{path}:{k}: expected two columns (t [s], v [m/s]), got {len(vals)}")
-        rows.append(vals)
-    if len(rows) < 2:
-        raise InputError(f"{path}: a speed history needs at least 2 rows (t [s], v [m/s]), got {len(rows)}")
-    data = np.array(rows)
-    t, v = data[:, 0], data[:, 1]
-    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(v))):
-        raise InputError(f"{path}: times and speeds must be finite")
+    table = read_two_columns(path, SPEED_HISTORY_COLUMNS, what="a text table of a speed history, two columns "
+                             "t [s], v [m/s]", error=InputError)
+    t, v = table.values[:, 0], table.values[:, 1]
     if np.any(np.diff(t) <= 0):
-        raise InputError(f"{path}: times must be strictly increasing")
+        row = int(np.argmax(np.diff(t) <= 0)) + 1
+        raise InputError(f"{table.where(row, 0)}: expected a time greater than {t[row - 1]:g} s on line "
+                         f"{table.lines[row - 1]} (times strictly increasing), got {t[row]:g}")
     if np.any(v < 0):
-        raise InputError(f"{path}: speeds must be >= 0 m/s (row {int(np.argmax(v < 0)) + 1})")
+        row = int(np.argmax(v < 0))
+        raise InputError(f"{table.where(row, 1)}: expected a speed >= 0 m/s, got {v[row]:g}")
     return t, v
 
 

@@ -52,11 +52,11 @@ import numpy as np
 
 from profiles import indices
 from profiles.errors import InputError, positive_number
+from profiles.preprocess import DEFAULT_HIGHPASS_M
 from profiles.profile_io import Profile
-from profiles.synthesis import DEFAULT_BAND
 from psd_reference.aircraft import DEFAULT_AIRCRAFT, KMH, G
 from psd_reference.laws import NONLINEAR
-from psd_reference.pem import DEFAULT_BAND_HZ
+from psd_reference.pem import DEFAULT_BAND_HZ, MAX_SPEED_KMH
 
 from ..statistics import COCKPIT_LIMIT_G, band_limit
 from .criteria import CRITERION_SOURCE_CGA, CRITERION_SOURCE_PSA, DEFAULT_CRITERIA, CriteriaContext, resolve_criteria  # noqa: F401 (the sources, re-exported)
@@ -65,8 +65,6 @@ from .criteria import CRITERION_SOURCE_CGA, CRITERION_SOURCE_PSA, DEFAULT_CRITER
 DEFAULT_SEGMENT_M = 100.0
 #: default constant replay speeds [km/h]
 DEFAULT_SPEEDS_KMH = (40.0, 80.0, 120.0)
-#: default replay high-pass cutoff wavelength [m] (as ``taxisim run``: the synthesis band's long end)
-DEFAULT_HIGHPASS_M = 1.0 / DEFAULT_BAND[0]
 #: cockpit / CG vertical acceleration criterion [g] (SPEC section 13; its one definition is mbs.statistics')
 CRITERION_G = COCKPIT_LIMIT_G
 #: default straightedge definition (docs/INDICES.md section 2)
@@ -82,8 +80,6 @@ EXTENSION_FLAT_M = 25.0
 EXTENSION_BLEND_M = 100.0
 #: distance the mains roll beyond the last station before a run ends [m]
 RUN_OUT_M = 100.0
-#: fastest accepted replay speed [km/h]
-MAX_SPEED_KMH = 500.0
 #: number of sections ranked in the report by default
 DEFAULT_RANKED = 10
 #: how a profile is cut into sections (report.md, summary.json, README)
