@@ -42,7 +42,8 @@ import numpy as np
 import scipy  # submodules load on first use (scipy's lazy loading): the CLI starts without them
 
 from .errors import InputError, positive_number
-from .profile_io import ProfileLengthError, read_text_lines
+from .profile_io import ProfileLengthError
+from .tables import read_two_columns
 
 #: golden quarter car per unit sprung mass: tyre k1 [s^-2], spring k2 [s^-2], damper c [s^-1],
 #: unsprung/sprung mass ratio mu [-] (ASTM E1926; Sayers 1995)
@@ -726,6 +727,55 @@ def _bridge(Xp, Zp, valid, m):
     return l, r
 
 
+def _straightedge_vectorised(x, zz, Ls, nwin, width, mode, dev, loc):
+    """:func:`straightedge`'s windows as numpy matrices, chunk by chunk (:func:`_windows`): the midpoint
+    mode, and the form the compiled loop (:func:`_straightedge_compiled`) reproduces to the last bit for
+    the other modes (tests/test_indices.py; bench/bench_assess.py's baseline). Writes dev, loc."""
+    for a, b in _chunks(nwin, width):
+        J, mask, ends = _windows(x, Ls, a, b)
+        xs, zs = x[a:b], zz[a:b]
+        ze = np.interp(ends, x, zz)
+        if mode == "midpoint":
+            xm = xs + Ls / 2.0
+            dev[a:b] = 0.5 * (zs + ze) - np.interp(xm, x, zz)
+            loc[a:b] = xm
+            continue
+        Xp = np.concatenate([xs[:, None], x[J], ends[:, None]], axis=1)
+        Zp = np.concatenate([zs[:, None], zz[J], ze[:, None]], axis=1)
+        valid = np.concatenate([np.ones((b - a, 1), bool), mask, np.ones((b - a, 1), bool)], axis=1)
+        if mode == "rolling":
+            line = zs[:, None] + (ze - zs)[:, None] * (Xp - xs[:, None]) / Ls
+            use = valid
+        else:
+            rows = np.arange(b - a)
+            l, r = _bridge(Xp, Zp, valid, xs + Ls / 2.0)
+            xl, zl, xr, zr = Xp[rows, l], Zp[rows, l], Xp[rows, r], Zp[rows, r]
+            line = zl[:, None] + (zr - zl)[:, None] * (Xp - xl[:, None]) / (xr - xl)[:, None]
+            use = valid if mode == "physical" else valid & (Xp >= xl[:, None]) & (Xp <= xr[:, None])
+        gap = np.where(use, line - Zp, -np.inf)
+        k = np.argmax(gap, axis=1)
+        g = gap[np.arange(b - a), k]
+        dev[a:b] = np.maximum(g, 0.0)
+        loc[a:b] = np.where(g > 0, Xp[np.arange(b - a), k], xs)
+
+
+def _straightedge_compiled(x, z, Ls, nwin, width, mode, dev, loc):
+    """The rolling and physical straightedges of :func:`straightedge` window by window, compiled
+    (:func:`profiles._straightedge_kernel.straightedge_kernel`): the same points, expressions and ties as
+    the vectorised form over :func:`_windows` chunks (:func:`_straightedge_vectorised`), so the same
+    results to the last bit. The support search (coordinate ascent,
+    :func:`_bridge`) gets the vectorised form's cap of iterations, its chunk's matrix width + 2."""
+    from ._straightedge_kernel import straightedge_kernel
+
+    ends = x[:nwin] + Ls
+    e = np.searchsorted(x, ends - 1e-9 * np.maximum(1.0, np.abs(ends)), side="left")
+    cap = np.empty(nwin, dtype=np.int64)
+    for a, b in _chunks(nwin, width):
+        cap[a:b] = int(max(1, np.max(e[a:b] - np.arange(a, b) - 1))) + 4
+    straightedge_kernel(x, z, float(Ls), ends, np.interp(ends, x, z), e.astype(np.int64), cap,
+                        {"rolling": 0, "physical": 1, "physical_between_supports": 2}[mode], dev, loc)
+
+
 def straightedge(profile_or_x, z=None, length_m=None, limit_m=None, *, preset=None, mode: str = "rolling",
                  track: int = 0) -> StraightedgeResult:
     """Deviation of the profile from a straightedge of length Ls rolled along it, and the exceedances.
@@ -799,32 +849,8 @@ def straightedge(profile_or_x, z=None, length_m=None, limit_m=None, *, preset=No
     dev = np.empty(nwin)
     loc = np.empty(nwin)
     width = int(np.max(np.searchsorted(x, x[:nwin] + Ls) - np.arange(nwin))) + 2
-    for a, b in _chunks(nwin, width):
-        J, mask, ends = _windows(x, Ls, a, b)
-        xs, zs = x[a:b], zz[a:b]
-        ze = np.interp(ends, x, zz)
-        if mode == "midpoint":
-            xm = xs + Ls / 2.0
-            dev[a:b] = 0.5 * (zs + ze) - np.interp(xm, x, zz)
-            loc[a:b] = xm
-            continue
-        Xp = np.concatenate([xs[:, None], x[J], ends[:, None]], axis=1)
-        Zp = np.concatenate([zs[:, None], zz[J], ze[:, None]], axis=1)
-        valid = np.concatenate([np.ones((b - a, 1), bool), mask, np.ones((b - a, 1), bool)], axis=1)
-        if mode == "rolling":
-            line = zs[:, None] + (ze - zs)[:, None] * (Xp - xs[:, None]) / Ls
-            use = valid
-        else:
-            rows = np.arange(b - a)
-            l, r = _bridge(Xp, Zp, valid, xs + Ls / 2.0)
-            xl, zl, xr, zr = Xp[rows, l], Zp[rows, l], Xp[rows, r], Zp[rows, r]
-            line = zl[:, None] + (zr - zl)[:, None] * (Xp - xl[:, None]) / (xr - xl)[:, None]
-            use = valid if mode == "physical" else valid & (Xp >= xl[:, None]) & (Xp <= xr[:, None])
-        gap = np.where(use, line - Zp, -np.inf)
-        k = np.argmax(gap, axis=1)
-        g = gap[np.arange(b - a), k]
-        dev[a:b] = np.maximum(g, 0.0)
-        loc[a:b] = np.where(g > 0, Xp[np.arange(b - a), k], xs)
+    (_straightedge_vectorised if mode == "midpoint" else _straightedge_compiled)(x, zz, Ls, nwin, width, mode,
+                                                                                   dev, loc)
     exc = ()
     if lim is not None:
         runs = _runs(np.abs(dev) > lim)
@@ -941,10 +967,10 @@ def read_bump_criteria(path, interpolation: str = "linear") -> BumpCriteria:
     Parameters
     ----------
     path : str or Path
-        Text file (UTF-8, else Latin-1; a binary file is refused naming it): one ``L H`` pair a line,
-        separated by comma, semicolon, tab or spaces; blank lines and
-        lines starting with ``#``, ``%`` or ``//`` are skipped; a first line of two non-numeric fields is
-        a header.
+        Text file read by :func:`profiles.tables.read_two_columns` (UTF-8, else Latin-1; a binary file
+        is refused naming it): one ``L H`` pair a line, separated by comma, semicolon, tab or spaces;
+        blank lines and lines starting with ``#``, ``%`` or ``//`` are skipped; a first line with a
+        non-numeric field is a header.
     interpolation : {"linear", "loglog"}
         See :class:`BumpCriteria`.
 
@@ -958,42 +984,16 @@ def read_bump_criteria(path, interpolation: str = "linear") -> BumpCriteria:
         Naming the file, the line, the field and what was expected.
     """
     path = Path(path)
-    text_lines = read_text_lines(path, "a text table of bump criteria, two columns L [m], H [m]", BumpCriteriaError)
-    names = ("L [m]", "H [m]")
-    rows, lines, seen_data = [], [], False
-    for lineno, raw in enumerate(text_lines, start=1):
-        line = raw.strip()
-        if not line or line.startswith(("#", "%", "//")):
-            continue
-        fields = line.replace(",", " ").replace(";", " ").split()
-        if len(fields) != 2:
-            raise BumpCriteriaError(f"{path}: line {lineno}: expected 2 fields (L [m], H [m]), "
-                                    f"got {len(fields)}")
-        vals = []
-        for k, tok in enumerate(fields):
-            try:
-                vals.append(float(tok))
-            except ValueError:
-                vals.append(None)
-        if not seen_data and vals[0] is None and vals[1] is None:
-            seen_data = True  # header
-            continue
-        seen_data = True
-        for k, (tok, val) in enumerate(zip(fields, vals)):
-            if val is None or not math.isfinite(val):
-                raise BumpCriteriaError(f"{path}: line {lineno}: field {k + 1} ({names[k]}) {tok!r}: "
-                                        "expected a finite number")
-            if val <= 0:
-                raise BumpCriteriaError(f"{path}: line {lineno}: field {k + 1} ({names[k]}) {tok!r}: "
-                                        "expected a value > 0")
-        if rows and vals[0] <= rows[-1][0]:
-            raise BumpCriteriaError(f"{path}: line {lineno}: field 1 (L [m]) {fields[0]!r}: expected a length "
-                                    f"greater than {rows[-1][0]:g} on line {lines[-1]} (L strictly increasing)")
-        rows.append(vals)
-        lines.append(lineno)
-    if len(rows) < 2:
-        raise BumpCriteriaError(f"{path}: expected at least 2 data lines (L [m], H [m]), found {len(rows)}")
-    arr = np.array(rows)
+    table = read_two_columns(path, ("L [m]", "H [m]"), what="a text table of bump criteria, two columns L [m], "
+                             "H [m]", error=BumpCriteriaError)
+    arr = table.values
+    for row, vals in enumerate(arr):
+        for k in (0, 1):
+            if vals[k] <= 0:
+                raise BumpCriteriaError(f"{table.where(row, k)}: expected a value > 0, got {vals[k]:g}")
+        if row and vals[0] <= arr[row - 1, 0]:
+            raise BumpCriteriaError(f"{table.where(row, 0)}: expected a length greater than {arr[row - 1, 0]:g} "
+                                    f"on line {table.lines[row - 1]} (L strictly increasing), got {vals[0]:g}")
     return BumpCriteria(arr[:, 0], arr[:, 1], interpolation=interpolation, source=str(path))
 
 

@@ -19,6 +19,7 @@ from .options import (
     add_out,
     add_pavement,
     add_profile_reading,
+    add_renamed,
     add_seed,
     add_speed,
 )
@@ -74,9 +75,9 @@ def register(sub):
                    help="RK4 step [s], dividing 1 ms (default 0.5 ms at up to 100 km/h, shorter above)")
     p.add_argument("--tyre-envelope", type=float, default=None, metavar="LC",
                    help="tyre enveloping: moving average of each track over LC [m] (PEM uses sinc^2)")
-    p.add_argument("--segment", type=float, default=None,
-                   help=f"Welch segment length [s] (default {DEFAULT_SEGMENT_S:g}, or a quarter of a record "
-                        f"shorter than {4 * DEFAULT_SEGMENT_S:g} s)")
+    add_renamed(p, "--segment-s", "--segment", "the Welch segment length in seconds", type=float, default=None,
+                metavar="S", help=f"Welch segment length [s] (default {DEFAULT_SEGMENT_S:g}, or a quarter of a "
+                                  f"record shorter than {4 * DEFAULT_SEGMENT_S:g} s)")
     p.add_argument("--threshold", action="append", default=[], metavar="NAME=VALUE",
                    help="count exceedances of |NAME| > VALUE (band-limited and full record), repeatable; NAME "
                         f"one of {', '.join(THRESHOLD_NAMES)}; a g suffix for CGA/PSA (e.g. PSA=0.3g); "

@@ -53,11 +53,11 @@ import numpy as np
 from profiles import errors as checks
 from profiles import indices
 from profiles.errors import InputError
+from profiles.preprocess import DEFAULT_HIGHPASS_M
 from profiles.profile_io import Profile
-from profiles.synthesis import DEFAULT_BAND
 from psd_reference.aircraft import KMH, G
 from psd_reference.laws import NONLINEAR
-from psd_reference.pem import DEFAULT_BAND_HZ
+from psd_reference.pem import DEFAULT_BAND_HZ, MAX_SPEED_KMH
 
 from ..statistics import COCKPIT_LIMIT_G, band_limit
 from .criteria import CRITERION_SOURCE_CGA, CRITERION_SOURCE_PSA, DEFAULT_CRITERIA, CriteriaContext, resolve_criteria  # noqa: F401 (the sources, re-exported)
@@ -66,8 +66,6 @@ from .criteria import CRITERION_SOURCE_CGA, CRITERION_SOURCE_PSA, DEFAULT_CRITER
 DEFAULT_SEGMENT_M = 100.0
 #: default constant replay speeds [km/h]
 DEFAULT_SPEEDS_KMH = (40.0, 80.0, 120.0)
-#: default replay high-pass cutoff wavelength [m] (as ``taxisim run``: the synthesis band's long end)
-DEFAULT_HIGHPASS_M = 1.0 / DEFAULT_BAND[0]
 #: cockpit / CG vertical acceleration criterion [g] (SPEC section 13; its one definition is mbs.statistics')
 CRITERION_G = COCKPIT_LIMIT_G
 #: default straightedge definition (docs/INDICES.md section 2)
@@ -83,8 +81,6 @@ EXTENSION_FLAT_M = 25.0
 EXTENSION_BLEND_M = 100.0
 #: distance the mains roll beyond the last station before a run ends [m]
 RUN_OUT_M = 100.0
-#: fastest accepted replay speed [km/h]
-MAX_SPEED_KMH = 500.0
 #: number of sections ranked in the report by default
 DEFAULT_RANKED = 10
 #: how a profile is cut into sections (report.md, summary.json, README)
@@ -180,17 +176,17 @@ def check_options(*, speeds_kmh=DEFAULT_SPEEDS_KMH, takeoff: bool = False, landi
     AssessInputError
         Naming the option: the speeds and stations (:func:`plan_runs`), a section length that is not
         positive, a negative high-pass wavelength, a tyre-enveloping length that is not positive or above
-        :data:`mbs.studies.run.MAX_CONTACT_LENGTH_M`, an unknown straightedge mode, a user straightedge or
+        :data:`mbs.excitation.MAX_CONTACT_LENGTH_M`, an unknown straightedge mode, a user straightedge or
         an IRI limit that is not positive.
     """
-    from .run import MAX_CONTACT_LENGTH_M
+    from ..excitation import MAX_CONTACT_LENGTH_M
 
     runs = plan_runs(speeds_kmh, takeoff, landing, start_station_m, touchdown_station_m)
     try:
         segment = float(segment_m)
     except (TypeError, ValueError):
-        raise AssessInputError(f"--segment: expected a positive length [m], got {segment_m!r}") from None
-    checks.positive(segment, "--segment", "m", error=AssessInputError)
+        raise AssessInputError(f"--segment-m: expected a positive length [m], got {segment_m!r}") from None
+    checks.positive(segment, "--segment-m", "m", error=AssessInputError)
     if highpass_m is not None and (not math.isfinite(highpass_m) or highpass_m < 0):
         raise AssessInputError(f"--highpass must be >= 0 [m], got {highpass_m:g}")
     checks.positive(contact_length_m, "--tyre-envelope", "m", error=AssessInputError)
@@ -441,21 +437,18 @@ def reduce_run(spec: RunSpec, result, exc, ac, band=DEFAULT_BAND_HZ, last_statio
 # grouping helpers
 
 def _group_argmax(group, values, n: int) -> np.ndarray:
-    """Per group 0..n-1 the index (into ``values``) of its largest finite value; -1 for an empty group."""
-    group = np.asarray(group)
-    values = np.asarray(values, dtype=float)
-    ok = (group >= 0) & (group < n) & np.isfinite(values)
-    src = np.flatnonzero(ok)
+    """Per group 0..n-1 the index (into ``values``) of its largest finite value; -1 for an empty group.
+
+    On a tie the last index holding the group's maximum. One compiled pass
+    (:func:`mbs.studies._group_kernel.group_argmax_kernel`; the bump analysis gives it millions of values
+    per line: a sort of them took seconds, two ``ufunc.at`` passes a few tenths, this pass hundredths).
+    """
+    from ._group_kernel import group_argmax_kernel
+
+    group = np.ascontiguousarray(np.asarray(group), dtype=np.int64).ravel()
+    values = np.ascontiguousarray(np.asarray(values, dtype=float)).ravel()
     out = np.full(n, -1, dtype=np.int64)
-    if src.size == 0:
-        return out
-    g, v = group[src], values[src]
-    # the group maxima, then per group the last index holding its maximum (a sort of millions of bump
-    # values took seconds; two unbuffered ufunc passes take milliseconds)
-    vmax = np.full(n, -np.inf)
-    np.maximum.at(vmax, g, v)
-    hit = np.flatnonzero(v == vmax[g])
-    np.maximum.at(out, g[hit], src[hit])
+    group_argmax_kernel(group, values, int(n), out)
     return out
 
 

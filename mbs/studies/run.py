@@ -35,12 +35,12 @@ from psd_reference.laws import LINEAR, NONLINEAR
 from psd_reference.laws import law_record as law_values
 from psd_reference.pem import DEFAULT_BAND_HZ, REFERENCE_SPEED_KMH
 
+from ..excitation import MAX_CONTACT_LENGTH_M
+
 DEFAULT_DURATION_S = 120.0
 DEFAULT_SEED = 1
 #: the largest run held in memory: inputs on the step grid and outputs (8-byte floats) [bytes]
 MAX_RUN_BYTES = 8e9
-#: the longest tyre-enveloping length accepted [m]
-MAX_CONTACT_LENGTH_M = 5.0
 #: --threshold names: the summary's responses (MGDLC is the right main gear) and the left main
 THRESHOLD_NAMES = {"CGA": "CGA", "PSA": "PSA", "NGDLC": "NGDLC", "MGDLC": "MGDLC_R", "MGDLC_L": "MGDLC_L"}
 ACCELERATIONS = ("CGA", "PSA")
@@ -79,7 +79,7 @@ class RunRequest:
     linear, keep_gear_laws : Table 2 linear gear; run the file's nonlinear laws as written
     aircraft : built-in name, TOML path or a loaded Aircraft (any mass case of its file)
     engine : {"exudyn", "fast"}; step : RK4 step [s]; tyre_envelope : contact length [m]
-    segment : Welch segment [s]; threshold : ``NAME=VALUE`` texts; output_step : written-row interval [s]
+    segment_s : Welch segment [s]; threshold : ``NAME=VALUE`` texts; output_step : written-row interval [s]
     sn_slope : S-N slope of the relative Miner damage
     """
 
@@ -109,7 +109,7 @@ class RunRequest:
     engine: str = "exudyn"
     step: float | None = None
     tyre_envelope: float | None = None
-    segment: float | None = None
+    segment_s: float | None = None
     threshold: tuple = ()
     output_step: float | None = None
     sn_slope: float | None = None
@@ -405,7 +405,7 @@ def prepare_run(request: RunRequest, say=None) -> PreparedRun:
     refuse_conflicts(req)
     if req.step is not None:
         _positive(req.step, "--step", "s")
-    _positive(req.segment, "--segment", "s")
+    _positive(req.segment_s, "--segment-s", "s")
     thresholds = tuple(parse_threshold(t) for t in req.threshold)
     from ..loadspectra import check_sn_slope
     req = replace(req, sn_slope=check_sn_slope(req.sn_slope))
@@ -556,7 +556,7 @@ def execute_run(prepared: PreparedRun, progress=None) -> RunOutcome:
     ac, scenario, exc, mode, laws, events = p.aircraft, p.scenario, p.excitation, p.mode, p.laws, p.events
     result = simulate.run(ac, scenario, exc, mode=mode, laws=laws, step=req.step, progress=progress,
                           engine=req.engine)
-    stats = result.statistics(segment_s=req.segment, thresholds=(*cockpit_thresholds(), *p.thresholds))
+    stats = result.statistics(segment_s=req.segment_s, thresholds=(*cockpit_thresholds(), *p.thresholds))
 
     pem = None
     pem_note = None
