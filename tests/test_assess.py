@@ -285,7 +285,7 @@ def test_replay_profile_is_the_high_pass_of_the_profile_on_an_endless_line():
     ({"speeds_kmh": [-40]}, A.AssessInputError, "must be positive"),
     ({"speeds_kmh": [80, 80]}, A.AssessInputError, "given twice"),
     ({"segment_m": 700.0}, indices.IndexLengthError, "a 700 m segment needs a profile at least 700 m"),
-    ({"segment_m": 0.0}, A.AssessInputError, "--segment must be positive"),
+    ({"segment_m": 0.0}, A.AssessInputError, "--segment-m must be positive"),
     ({"takeoff": True, "start_station_m": 601.0}, A.AssessInputError, "start station 601 m is outside"),
     ({"landing": True, "touchdown_station_m": -5.0}, A.AssessInputError, "touchdown station -5 m is outside"),
     ({"straightedge_user": (130.0, 0.003)}, indices.IndexLengthError, "longer than 120 m"),

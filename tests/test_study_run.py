@@ -33,8 +33,8 @@ CASES = [
      "--sink 10 m/s is above 9.15 m/s (three times the 10 ft/s limit descent velocity; a value in ft/s?)"),
     # a parsed value
     ({"threshold": ("PSA=abc",)}, ["--threshold", "PSA=abc"],
-     "--threshold 'PSA=abc': expected NAME=VALUE with NAME one of CGA, PSA, NGDLC, MGDLC, MGDLC_L and VALUE a "
-     "positive number (m/s^2, or with a g suffix, for CGA and PSA; DLCs are dimensionless), e.g. PSA=0.3g"),
+     ("--threshold 'PSA=abc': expected NAME=VALUE with NAME one of CGA, PSA, NGDLC, MGDLC, MGDLC_L and VALUE a "
+      "positive number (m/s^2, or with a g suffix, for CGA and PSA; DLCs are dimensionless), e.g. PSA=0.3g")),
     ({"output_step": 0.0015}, ["--output-step", "0.0015"],
      "--output-step 0.0015 s must be a whole multiple of the 1 ms output interval"),
     ({"scenario": "cruise"}, ["--scenario", "cruise"],
@@ -46,8 +46,8 @@ CASES = [
      "--highpass must be >= 0, got -1"),
     # the record and the memory it needs
     ({"duration": 5.0}, ["--duration", "5"],
-     "--duration 5 s leaves no statistics: the analysed record must hold one period of the band's lower edge "
-     "(0.1 Hz: 10 s); the lead-in is run before it"),
+     ("--duration 5 s leaves no statistics: the analysed record must hold one period of the band's lower edge "
+      "(0.1 Hz: 10 s); the lead-in is run before it")),
     ({"duration": 1e6, "step": 1e-4}, ["--duration", "1000000", "--step", "0.0001"],
      re.compile(r"--duration 1e\+06 s at a 0\.1 ms step needs about [0-9.e+]+ GB of memory, above the limit of 8 GB; "
                 r"split the run into shorter ones")),
