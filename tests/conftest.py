@@ -41,3 +41,76 @@ def assert_png(path, min_size=(400, 300)) -> None:
     height, width = img.shape[:2]
     assert width >= min_size[0] and height >= min_size[1], (path, img.shape)
     assert float(img[..., :3].var()) > 1e-3, f"{path} looks blank"
+
+
+# --- the parallel default run (pytest-xdist: pyproject's addopts "-n 2 --dist loadgroup") ----------------------
+#: the xdist group of the tests that send real signals or bound how soon something ends: they run one at a time
+#: on one worker (never two of them together; the other worker runs an ordinary test beside them, a load their
+#: bounds, ten times their targets, were set for: they passed at load 9 on the shared 2-core machine)
+SIGNAL_GROUP = "signals"
+SIGNAL_TESTS = (
+    "tests/test_cli_signals.py::",
+    "tests/test_processes.py::",
+    "tests/test_cli_safety.py::test_ctrl_c_on_run_stops_the_run_and_writes_nothing",
+    "tests/test_cli_safety.py::test_ctrl_c_on_studies_stops_them",
+    "tests/test_runner.py::test_ctrl_c_cancels_pending_tasks_and_returns_at_once",
+    "tests/test_fast_engine.py::test_progress_and_interrupt_stop_the_run",
+)
+#: test modules by their measured share of the suite's time, largest first (bench/bench_suite.py prints the
+#: per-test CPU times): the two workers take work in this order, the long pieces first and the short ones
+#: filling in at the end (longest-processing-time-first). A module not listed comes after these, as collected;
+#: the order changes only how fast the run is, never what runs.
+COST_ORDER = (
+    "test_cli_signals", "test_study_validation", "test_cli_safety", "test_reproduce", "test_cli_nonstationary",
+    "test_fast_engine", "test_simulate", "test_touchdown", "test_ensemble", "test_aircraft_data",
+    "test_cli_profile", "test_cli_run", "test_cli_assess", "test_assess", "test_gear_provenance",
+    "test_bump_sweep", "test_cli_pem", "test_cli_run_events", "test_study_montecarlo", "test_cli_mc",
+    "test_cli_startup", "test_fitting", "test_indices", "test_law_protocol", "test_cli_drop", "test_laws_oleo",
+    "test_iri_astm", "test_drop", "test_cli_loads", "test_nonstationary", "test_runner", "test_spectra",
+    "test_synthesis", "test_loadspectra", "test_study_survey", "test_montecarlo", "test_event_train",
+)
+
+
+def _shares_module_state(item) -> bool:
+    """Whether ``item`` uses a module-scoped fixture of its module (computed once per module and process):
+    such a module stays on one worker, so that its fixture is computed once, not once per worker."""
+    defs = getattr(item, "_fixtureinfo", None)
+    if defs is None:
+        return False
+    return any(d and d[-1].scope in ("module", "class", "package") for d in defs.name2fixturedefs.values())
+
+
+@pytest.hookimpl(tryfirst=True)  # before xdist's own hook, which reads the xdist_group marks
+def pytest_collection_modifyitems(config, items):
+    """Order the modules by COST_ORDER (a module's tests stay together and in their order) and put the
+    signal tests and each module with module-scoped fixtures into one xdist group. Without xdist
+    (``-n 0``, ``-p no:xdist``) only the order changes."""
+    rank = {name: i for i, name in enumerate(COST_ORDER)}
+    position = {}
+    for i, item in enumerate(items):
+        position.setdefault(item.module.__name__ if item.module else "", i)
+
+    def key(pair):
+        i, item = pair
+        name = item.module.__name__ if item.module else ""
+        return rank.get(name.rsplit(".", 1)[-1], len(rank)), position[name], i
+
+    items[:] = [item for _, item in sorted(enumerate(items), key=key)]
+    for item in items:
+        if item.nodeid.startswith(SIGNAL_TESTS):
+            item.add_marker(pytest.mark.xdist_group(SIGNAL_GROUP))
+        elif _shares_module_state(item):
+            item.add_marker(pytest.mark.xdist_group(item.module.__name__))
+
+
+def pytest_sessionstart(session):
+    """Under xdist, in the controller before the workers start: compile (or load from numba's cache) the
+    fast engine's default kernels once, so that the two workers do not both compile them on a fresh install
+    (twice the compile time, and two processes writing one cache index at once)."""
+    config = session.config
+    if hasattr(config, "workerinput") or not getattr(config.option, "numprocesses", None):
+        return
+    from mbs import fast_engine
+
+    for mode in (fast_engine.NONLINEAR, fast_engine.LINEAR):
+        fast_engine.warm_up(lawset=fast_engine.default_lawset(mode))
