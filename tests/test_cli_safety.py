@@ -147,12 +147,14 @@ def _soft_aircraft(tmp_path) -> Path:
 
 def test_edited_strut_values_recalibrate_the_laws_and_say_so(cli, tmp_path):
     soft = _soft_aircraft(tmp_path)
-    code, stdout, _ = cli("run", "--aircraft", soft, "--duration", "12", "--no-plots", "--out", tmp_path / "soft")
+    # the laws are checked when the file is loaded, whichever engine runs them: the compiled one, the cheaper
+    code, stdout, _ = cli("run", "--aircraft", soft, "--engine", "fast", "--duration", "12", "--no-plots",
+                          "--out", tmp_path / "soft")
     assert code == 0 and "note: recalibrated the gear laws" in stdout and "Kn 58027 -> 29013.5" in stdout
     used = json.loads((tmp_path / "soft" / "aircraft.json").read_text())
     assert used["gear_law_source"]["source"] == "recalibrated"
-    code, stdout, _ = cli("run", "--aircraft", soft, "--keep-gear-laws", "--duration", "12", "--no-plots",
-                          "--out", tmp_path / "kept")
+    code, stdout, _ = cli("run", "--aircraft", soft, "--keep-gear-laws", "--engine", "fast", "--duration", "12",
+                          "--no-plots", "--out", tmp_path / "kept")
     assert code == 0 and "warning:" in stdout and "Kn differs by 50 %" in stdout
     stock = json.loads((tmp_path / "kept" / "aircraft.json").read_text())["gear_laws_used"]
     new = used["gear_laws_used"]
@@ -170,13 +172,14 @@ def test_a_profile_without_units_is_refused_and_a_header_is_honoured(cli, tmp_pa
     assert folder_digest(tmp_path) == before
     named = tmp_path / "named.csv"
     named.write_text("distance_ft,elevation_ft\n" + ft.read_text().replace(" ", ","))
+    # the same engine for both reads (the compiled one: the check is the reading, not the engine)
     code, _, _ = cli("run", "--profile", named, "--speed", "80", "--duration", "15", "--no-plots",
-                     "--out", tmp_path / "ok")
+                     "--engine", "fast", "--out", tmp_path / "ok")
     assert code == 0
     metres = tmp_path / "m.txt"
     np.savetxt(metres, d)
     assert cli("run", "--profile", metres, "--units", "m", "--speed", "80", "--duration", "15", "--no-plots",
-               "--out", tmp_path / "ref")[0] == 0
+               "--engine", "fast", "--out", tmp_path / "ref")[0] == 0
     a = json.loads((tmp_path / "ok" / "summary.json").read_text())["rms"]
     b = json.loads((tmp_path / "ref" / "summary.json").read_text())["rms"]
     assert a["PSA"] == pytest.approx(b["PSA"], rel=1e-4)  # the same profile, read from feet
@@ -234,7 +237,7 @@ def test_minimum_duration_advice_is_the_real_minimum(cli, tmp_path):
 
 def test_a_replay_runs_the_whole_profile_by_default(cli, tmp_path):
     code, _, _ = cli("run", "--profile", MEASURED, "--units", "m", "--speed", "100", "--no-plots",
-                     "--out", tmp_path / "o")
+                     "--engine", "fast", "--out", tmp_path / "o")
     s = json.loads((tmp_path / "o" / "summary.json").read_text())
     length = np.ptp(np.loadtxt(MEASURED)[:, 0])
     # the whole profile: nose wheel on the first station to the mains on the last, CG travel = length + d + e

@@ -244,28 +244,38 @@ def test_binary_solution_reader_equals_exudyn_loader(ac, tmp_path):
     assert np.max(np.abs(ours[:, 7])) > 1e-3  # the nose wheel moved: not a file of zeros
 
 
-def _accuracy(ac, duration, seed=1):
+def _accuracy(ac, duration, seed=1, refine=8):
+    """max |CGA(h) - CGA(h / refine)| / max |CGA(h / refine)| at the default step h, and h."""
     sc = scenarios.taxi(100 / 3.6, duration)
     exc = excitation.synthesised(ac, get_preset("asphalt-china"), sc.distance, seed=seed)
     coarse = simulate.run(ac, sc, exc)  # the default step
     step = coarse.settings["step_s"]
-    fine = simulate.run(ac, sc, exc, step=step / 8)
+    fine = simulate.run(ac, sc, exc, step=step / refine)
     a, b = coarse.series["CGA"], fine.series["CGA"]
     return np.max(np.abs(a - b)) / np.max(np.abs(b)), step
 
 
-def test_default_step_accuracy_against_an_eighth_of_the_step(ac):
-    """Issue 4: max |delta CGA| <= 1 % of peak |CGA| at the default step (15 s of the default taxi)."""
-    err, step = _accuracy(ac, 15.0)
+def rk4_share(refine: int) -> float:
+    """The share of the step-h error that the difference to a run at h / refine shows: RK4's global error
+    is C h^4, so CGA(h) - CGA(h / r) = (1 - r^-4) (CGA(h) - CGA(exact))."""
+    return 1.0 - refine**-4.0
+
+
+def test_default_step_accuracy_against_a_quarter_of_the_step(ac):
+    """Issue 4: max |delta CGA| <= 1 % of peak |CGA| at the default step (15 s of the default taxi), the
+    error of the default step measured against a quarter step: its difference shows 1 - 4^-4 = 99.6 % of
+    the error, so the bound on it is 1 % x that (the 60 s slow check uses an eighth, 99.98 %)."""
+    err, step = _accuracy(ac, 15.0, refine=4)
+    print(f"max |delta CGA| / peak: {err:.2e}")
     assert step == pytest.approx(5e-4)
-    assert err <= 0.01
+    assert err <= 0.01 * rk4_share(4)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", [1, 2])
 def test_default_step_accuracy_60_s(ac, seed):
-    err, _ = _accuracy(ac, 60.0, seed)
-    assert err <= 0.01
+    err, _ = _accuracy(ac, 60.0, seed, refine=8)
+    assert err <= 0.01 * rk4_share(8)
 
 
 # --- scenarios (SPEC section 9) ---

@@ -34,6 +34,28 @@ DRAWS = 300
 NUMERIC = 0.005
 
 
+@pytest.fixture(scope="module")
+def made_runs():
+    """The runs of this module's studies, by their arguments: a run another test of the module has made
+    already is taken from here (the linear asphalt run is checked against the right PEM and a wrong one)."""
+    return {}
+
+
+@pytest.fixture
+def shared_runs(monkeypatch, made_runs):
+    """validation._simulate, each run made once per module (a RunResult is only read by the studies)."""
+    real = validation._simulate
+
+    def once(ac, model, speed, duration, seed, mode, coherence, engine="exudyn"):
+        key = (ac.name, ac.mass_case, repr(model), speed, duration, seed, mode, coherence, engine)
+        if key not in made_runs:
+            made_runs[key] = real(ac, model, speed, duration, seed, mode, coherence, engine)
+        return made_runs[key]
+
+    monkeypatch.setattr(validation, "_simulate", once)
+    return made_runs
+
+
 def _capture(monkeypatch):
     """The RunResults of the runs a study makes (validation._simulate wrapped, nothing else changed)."""
     runs = []
@@ -139,7 +161,7 @@ def _linear_checks(res, ref, pem_scale: float = 1.0) -> list:
 
 
 @pytest.mark.parametrize("pavement", ["asphalt-china", "cement-china"])
-def test_linear_mode_agrees_with_pem(pavement, monkeypatch):
+def test_linear_mode_agrees_with_pem(pavement, monkeypatch, shared_runs):
     """Linear Exudyn against the PEM on a random-phase profile, with bands derived for random phases
     (:func:`_random_phase_reference`): the variance ratio sim/PEM inside its interval (centre: the
     expected Welch band variance over the PEM's midpoint sum on the synthesis cells, which is the PEM's
@@ -163,8 +185,10 @@ def test_linear_mode_agrees_with_pem(pavement, monkeypatch):
         assert all(any(w.startswith(f"{k} variance ratio") for w in wrong) for k in MAIN_RESPONSES), (scale, wrong)
 
 
-def test_linear_check_detects_a_wrong_reference(monkeypatch):
-    """The same comparison fails when the PEM is computed for another speed (the check can fail)."""
+def test_linear_check_detects_a_wrong_reference(monkeypatch, shared_runs):
+    """The same comparison fails when the PEM is computed for another speed (the check can fail): on the
+    same run as test_linear_mode_agrees_with_pem[asphalt-china] (made once, shared_runs), where the right
+    PEM passes."""
     real = validation.pem_response
 
     def wrong_speed(ac, model, speed, *a, **kw):
