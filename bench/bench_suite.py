@@ -36,6 +36,14 @@ HERE = Path(__file__).resolve().parent
 ROOT = HERE.parent
 
 
+#: the baseline measured at the start of issue 24's test-suite work (main at 2287fd9, serial, fresh numba
+#: cache, /usr/bin/time -v of `python -m pytest --durations=60`, 2026-12-18 18:18-18:45 UTC, load 0.2 at the
+#: start and 8.7 at the end): printed when no --baseline runs beside this checkout
+RECORDED_BEFORE = {"tree": "main 2287fd9 (recorded)", "result": "1131 passed, 13 deselected", "wall_s": 1565.6,
+                   "cpu_s": 534.37 + 21.92, "load": (0.2, 8.7), "workers": 1,
+                   "idle_estimate_s": 534.37 + 21.92}
+
+
 def clear_numba_cache(tree: Path) -> int:
     n = 0
     for pattern in ("*.nbi", "*.nbc"):
@@ -115,10 +123,15 @@ def main(argv=None) -> int:
         est = min(r["idle_estimate_s"] for r in runs)
         load = f"{min(r['load'][0] for r in runs):.1f}-{max(r['load'][1] for r in runs):.1f}"
         print(f"{name:10s} {len(runs):4d} {wall:8.1f} {cpu:8.1f} {load:>10s} {est:19.1f}")
-    if "baseline" in results:
-        ratio = min(r["idle_estimate_s"] for r in results["this"]) / min(
-            r["idle_estimate_s"] for r in results["baseline"])
-        print(f"idle 2-core estimate, this / baseline: {ratio:.2f} (target: this <= 180 s)")
+    before = (min(r["idle_estimate_s"] for r in results["baseline"]) if "baseline" in results
+              else RECORDED_BEFORE["idle_estimate_s"])
+    if "baseline" not in results:
+        r = RECORDED_BEFORE
+        print(f"{'before':10s} {1:4d} {r['wall_s']:8.1f} {r['cpu_s']:8.1f} {r['load'][0]:.1f}-{r['load'][1]:.1f}"
+              f" {r['idle_estimate_s']:19.1f}   ({r['tree']}, serial: CPU = its idle estimate)")
+    ratio = min(r["idle_estimate_s"] for r in results["this"]) / before
+    print(f"idle 2-core estimate, this / {'baseline' if 'baseline' in results else 'before'}: {ratio:.2f} "
+          "(target: this <= 180 s)")
     for name, runs in results.items():
         best = min(runs, key=lambda r: r["cpu_s"])
         print(f"\n{args.top} slowest tests of {name} by CPU time (run with CPU {best['cpu_s']:.1f} s):")

@@ -43,10 +43,10 @@ def assert_png(path, min_size=(400, 300)) -> None:
     assert float(img[..., :3].var()) > 1e-3, f"{path} looks blank"
 
 
-# --- the parallel default run (pytest-xdist: pyproject's addopts "-n 2 --dist loadgroup") ----------------------
-#: the xdist group of the tests that send real signals or bound how soon something ends: they run one at a time
-#: on one worker (never two of them together; the other worker runs an ordinary test beside them, a load their
-#: bounds, ten times their targets, were set for: they passed at load 9 on the shared 2-core machine)
+# --- the parallel default run (pytest-xdist: pyproject's addopts "-n 2 --dist loadfile") ---------------------
+#: tests that send real signals or bound how soon something ends: one xdist work unit, so they run one at a
+#: time on one worker (never two of them together; the other worker runs an ordinary test beside them, a load
+#: their bounds, ten times their targets, were set for: they passed at load 9 on the shared 2-core machine)
 SIGNAL_GROUP = "signals"
 SIGNAL_TESTS = (
     "tests/test_cli_signals.py::",
@@ -56,8 +56,8 @@ SIGNAL_TESTS = (
     "tests/test_runner.py::test_ctrl_c_cancels_pending_tasks_and_returns_at_once",
     "tests/test_fast_engine.py::test_progress_and_interrupt_stop_the_run",
 )
-#: test modules by their measured share of the suite's time, largest first (bench/bench_suite.py prints the
-#: per-test CPU times): the two workers take work in this order, the long pieces first and the short ones
+#: test modules by their measured share of the suite's CPU time, largest first (bench/bench_suite.py prints
+#: the per-test CPU times): the two workers take work in this order, the long pieces first and the short ones
 #: filling in at the end (longest-processing-time-first). A module not listed comes after these, as collected;
 #: the order changes only how fast the run is, never what runs.
 COST_ORDER = (
@@ -71,20 +71,30 @@ COST_ORDER = (
 )
 
 
-def _shares_module_state(item) -> bool:
-    """Whether ``item`` uses a module-scoped fixture of its module (computed once per module and process):
-    such a module stays on one worker, so that its fixture is computed once, not once per worker."""
-    defs = getattr(item, "_fixtureinfo", None)
-    if defs is None:
-        return False
-    return any(d and d[-1].scope in ("module", "class", "package") for d in defs.name2fixturedefs.values())
+def work_unit(nodeid: str) -> str:
+    """The xdist work unit of a test: the signal group, or its module (a module's module-scoped fixtures
+    are then computed once, on one worker)."""
+    return SIGNAL_GROUP if nodeid.startswith(SIGNAL_TESTS) else nodeid.split("::", 1)[0]
 
 
-@pytest.hookimpl(tryfirst=True)  # before xdist's own hook, which reads the xdist_group marks
+def pytest_xdist_make_scheduler(config, log):
+    """``--dist loadfile`` with the signal tests as one more unit (xdist's own ``loadgroup`` cannot be used:
+    it renames items through ``item._nodeid``, which pytest 9 no longer reads). Units go out in collection
+    order (``--no-loadscope-reorder``; see pytest_collection_modifyitems)."""
+    if config.getvalue("dist") != "loadfile":
+        return None
+    from xdist.scheduler import LoadScopeScheduling
+
+    class ModuleScheduling(LoadScopeScheduling):
+        def _split_scope(self, nodeid):
+            return work_unit(nodeid)
+
+    return ModuleScheduling(config, log)
+
+
+@pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(config, items):
-    """Order the modules by COST_ORDER (a module's tests stay together and in their order) and put the
-    signal tests and each module with module-scoped fixtures into one xdist group. Without xdist
-    (``-n 0``, ``-p no:xdist``) only the order changes."""
+    """Order the modules by COST_ORDER (a module's tests stay together and in their order)."""
     rank = {name: i for i, name in enumerate(COST_ORDER)}
     position = {}
     for i, item in enumerate(items):
@@ -96,11 +106,6 @@ def pytest_collection_modifyitems(config, items):
         return rank.get(name.rsplit(".", 1)[-1], len(rank)), position[name], i
 
     items[:] = [item for _, item in sorted(enumerate(items), key=key)]
-    for item in items:
-        if item.nodeid.startswith(SIGNAL_TESTS):
-            item.add_marker(pytest.mark.xdist_group(SIGNAL_GROUP))
-        elif _shares_module_state(item):
-            item.add_marker(pytest.mark.xdist_group(item.module.__name__))
 
 
 def pytest_sessionstart(session):
