@@ -108,6 +108,17 @@ def pytest_collection_modifyitems(config, items):
     items[:] = [item for _, item in sorted(enumerate(items), key=key)]
 
 
+def pytest_configure(config):
+    """SIGINT at Python's default (KeyboardInterrupt) in every test process, also when the run was started
+    with it ignored (a background job of a non-interactive shell ignores SIGINT, and every process it starts
+    inherits that): the tests of Ctrl-C send SIGINT to themselves or to the commands they start, and a test
+    of an ignored signal ignores it itself."""
+    import signal
+
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
 def pytest_sessionstart(session):
     """Under xdist, in the controller before the workers start: compile (or load from numba's cache) the
     fast engine's default kernels once, so that the two workers do not both compile them on a fresh install
