@@ -226,6 +226,7 @@ def law_fingerprint(lawset: LawSet | None = None) -> int:
     for fn in (gear._numba_primitives, gear.bind):
         add(fn.__code__)
     h.update(_gear_pair_source(lawset).encode())
+    h.update(_lanes_rhs_source(lawset).encode())
     return int.from_bytes(h.digest()[:7], "little")
 
 
@@ -244,6 +245,78 @@ def _gear_pair_source(lawset: LawSet) -> str:
                   f"        ft = _tyre_{i}(p[{b + _Y0}] + qz, qzd{targs})"]
     lines.append("    return fs, ft")
     return "\n".join(lines) + "\n"
+
+
+#: runs integrated side by side by the batch kernels: one AVX2 register of float64 (bench/bench_engines.py:
+#: 4 lanes gave 2.3x the per-run loop's throughput per core, 8 and 16 lanes 2.0-2.1x)
+LANES = 4
+
+
+def _lanes_layout(lawset: LawSet) -> dict:
+    """Rows of the batch kernels' work array (``rows * LANES`` floats, lane r of row i at ``i * LANES + r``).
+
+    P: the packed parameters; Y: the state; T: a stage's trial state; S1..S4: the four stage slopes;
+    Q0, QH, Q1: road (q, q') at tau = 0, h/2, h (n, r, l, then the rates); FL: the step's lift; N: the new
+    state.
+    """
+    n = lawset.size()
+    rows = {"P": 0, "Y": n, "T": n + 12}
+    for m in range(4):
+        rows[f"S{m + 1}"] = n + 24 + 12 * m
+    rows["Q0"], rows["QH"], rows["Q1"] = n + 72, n + 78, n + 84
+    rows["FL"], rows["N"] = n + 90, n + 91
+    rows["size"] = n + 103
+    return rows
+
+
+def _lanes_rhs_source(lawset: LawSet) -> str:
+    """Source of the batch kernels' right-hand side: :func:`_make_kernels`' ``derivs`` (the same operations
+    in the same order, so a lane is bit for bit a single run) for LANES runs side by side, every operand a
+    row of one work array at compile-time offsets (:func:`_lanes_layout`), which lets LLVM put the lanes in
+    one SIMD register (numba proves no aliasing between rows it can address by constants)."""
+    L, rows = LANES, _lanes_layout(lawset)
+
+    def w(row, extra=""):
+        return f"W[({row}{extra}) * {L} + r]"
+
+    P = rows["P"]
+    I = "        "
+    out = ["def rhs_lanes(W, yrow, srow, qrow):",
+           '    """Slopes of LANES runs: state at rows yrow.., road at qrow.., lift at FL, into rows srow.."""',
+           f"    for r in range({L}):",
+           I + ", ".join(f"y{j}" for j in range(12)) + " = " + ", ".join(w("yrow", f" + {j}") for j in range(12)),
+           I + "qn, qr, ql, dqn, dqr, dql = " + ", ".join(w("qrow", f" + {j}") for j in range(6)),
+           I + f"fl = {w(rows['FL'])}",
+           I + f"d, e, a, b = {w(P + _D)}, {w(P + _E)}, {w(P + _A)}, {w(P + _B)}",
+           I + "un, ur, ul = y0 + d * y1, y0 - e * y1 + b * y2, y0 - e * y1 - a * y2",
+           I + "dun, dur, dul = y6 + d * y7, y6 - e * y7 + b * y8, y6 - e * y7 - a * y8"]
+    for i, (g, z, v, u, du, q, dq) in enumerate((("n", "y3", "y9", "un", "dun", "qn", "dqn"),
+                                                  ("r", "y4", "y10", "ur", "dur", "qr", "dqr"),
+                                                  ("l", "y5", "y11", "ul", "dul", "ql", "dql"))):
+        b0, s0, t0, _ = lawset.gear_offsets()[i]
+        sargs = "".join(", " + w(P + s0 + j) for j in range(len(lawset.struts[i].force_arg_names())))
+        targs = "".join(", " + w(P + t0 + j) for j in range(len(lawset.tyres[i].force_arg_names())))
+        out += [I + f"fs{g} = _strut_lane_{i}({z} - {u}, {v} - {du}, {w(P + b0 + _WS)}{sargs})",
+                I + f"ft{g} = _tyre_lane_{i}({w(P + b0 + _Y0)} + ({q} - {z}), {dq} - {v}{targs})"]
+    out.append(I + f"grav = {w(P + _G)}")
+    out += [I + f"{w('srow', f' + {j}')} = y{6 + j}" for j in range(6)]
+    m0, m1, m2 = (P + b + _M for b, *_ in lawset.gear_offsets())
+    out += [I + f"{w('srow', ' + 6')} = (fsn + fsr + fsl + fl) / {w(P + _MS)} - grav",
+            I + f"{w('srow', ' + 7')} = (d * fsn - e * (fsr + fsl) + {w(P + _XL)} * fl) / {w(P + _IP)}",
+            I + f"{w('srow', ' + 8')} = (b * fsr - a * fsl) / {w(P + _IR)}",
+            I + f"{w('srow', ' + 9')} = (ftn - fsn) / {w(m0)} - grav",
+            I + f"{w('srow', ' + 10')} = (ftr - fsr) / {w(m1)} - grav",
+            I + f"{w('srow', ' + 11')} = (ftl - fsl) / {w(m2)} - grav"]
+    return "\n".join(out) + "\n"
+
+
+def _inline_law(fn):
+    """A law's force for the lanes kernels: numba primitives, inlined (so that LLVM sees one loop body)."""
+    import numba
+
+    ns = {**fn.__globals__, **gear._numba_primitives()}
+    out = types.FunctionType(fn.__code__, ns, fn.__name__, fn.__defaults__)
+    return numba.njit(inline="always", error_model="numpy")(out)
 
 
 _KERNELS: dict = {}
@@ -382,25 +455,133 @@ def _make_kernels(law_key: int, lawset: LawSet):
     advance = jit(rebind(advance))
     ns["_advance_nb"] = advance
 
+    # --- the batch kernels: LANES runs side by side in one work array (_lanes_layout) -----------------------
+    rows = _lanes_layout(lawset)
+    for i, cls in enumerate(lawset):
+        kind, j = ("strut", i) if i < 3 else ("tyre", i - 3)
+        ns[f"_{kind}_lane_{j}"] = _inline_law(cls.force)
+    for name in ("P", "Y", "T", "S1", "S2", "S3", "S4", "Q0", "QH", "Q1", "FL", "N"):
+        ns[f"_R{name}"] = rows[name]
+    ns["_NROWS"], ns["_L"] = rows["size"], LANES
+    exec(compile(_lanes_rhs_source(lawset), f"<fast_engine rhs_lanes {law_key:x}>", "exec"), ns)
+    rhs_lanes = ns["rhs_lanes"]
+    rhs_lanes.__name__ = rhs_lanes.__qualname__ = "rhs_lanes" + tag
+    ns["_rhs_lanes_nb"] = numba.njit(inline="always", error_model="numpy")(rhs_lanes)
+
+    def road_lanes(W, pieces, r0, nreal, k, half, h):
+        """Road of the block's lanes in step k at tau = 0, h/2, h into rows Q0, QH, Q1 (as ``road``; each
+        lane's own pieces, or the shared ones)."""
+        _key = law_key  # noqa: F841
+        npc = pieces.shape[0]
+        for r in range(_L):  # noqa: F821
+            c = pieces[min(r0 + min(r, nreal - 1), npc - 1), k]
+            # tau = 0: q = c0, q' = c1 (as advance's stage 1)
+            W[(_RQ0 + 0) * _L + r] = c[1]  # noqa: F821
+            W[(_RQ0 + 1) * _L + r] = c[5]  # noqa: F821
+            W[(_RQ0 + 2) * _L + r] = c[9]  # noqa: F821
+            W[(_RQ0 + 3) * _L + r] = c[2]  # noqa: F821
+            W[(_RQ0 + 4) * _L + r] = c[6]  # noqa: F821
+            W[(_RQ0 + 5) * _L + r] = c[10]  # noqa: F821
+            _road_row_nb(W, c, half, _RQH, r)  # noqa: F821
+            _road_row_nb(W, c, h, _RQ1, r)  # noqa: F821
+
+    def road_row(W, c, tau, qrow, r):
+        """``road`` of the pieces row c at tau into lane r of rows qrow.. (q n, r, l, then q')."""
+        _key = law_key  # noqa: F841
+        W[(qrow + 0) * _L + r] = c[1] + tau * (c[2] + tau * (c[3] + tau * c[4]))  # noqa: F821
+        W[(qrow + 1) * _L + r] = c[5] + tau * (c[6] + tau * (c[7] + tau * c[8]))  # noqa: F821
+        W[(qrow + 2) * _L + r] = c[9] + tau * (c[10] + tau * (c[11] + tau * c[12]))  # noqa: F821
+        W[(qrow + 3) * _L + r] = c[2] + tau * (2.0 * c[3] + tau * 3.0 * c[4])  # noqa: F821
+        W[(qrow + 4) * _L + r] = c[6] + tau * (2.0 * c[7] + tau * 3.0 * c[8])  # noqa: F821
+        W[(qrow + 5) * _L + r] = c[10] + tau * (2.0 * c[11] + tau * 3.0 * c[12])  # noqa: F821
+
+    ns["_road_row_nb"] = numba.njit(inline="always", error_model="numpy")(rebind(road_row))
+    ns["_road_lanes_nb"] = numba.njit(inline="always", error_model="numpy")(rebind(road_lanes))
+
+    def advance_lanes(W, pieces, lift, r0, nreal, k0, k1, ratio, h, X, V, status):
+        """RK4 steps k0..k1-1 of the block of runs r0..r0+nreal-1 (lanes past nreal repeat the last run):
+        :func:`advance` lane by lane, the same operations in the same order. A lane whose state stops being
+        finite keeps its last finite state and records the step in status (its run, like advance's)."""
+        _key = law_key  # noqa: F841
+        half = 0.5 * h
+        sixth = h / 6.0
+        use_lift = lift.shape[1] > 0
+        nlift = lift.shape[0]
+        for k in range(k0, k1):
+            for r in range(_L):  # noqa: F821
+                W[_RFL * _L + r] = lift[min(r0 + min(r, nreal - 1), nlift - 1), k] if use_lift else 0.0  # noqa: F821
+            _road_lanes_nb(W, pieces, r0, nreal, k, half, h)  # noqa: F821
+            _rhs_lanes_nb(W, _RY, _RS1, _RQ0)  # noqa: F821
+            for j in range(12):
+                for r in range(_L):  # noqa: F821
+                    W[(_RT + j) * _L + r] = W[(_RY + j) * _L + r] + half * W[(_RS1 + j) * _L + r]  # noqa: F821
+            _rhs_lanes_nb(W, _RT, _RS2, _RQH)  # noqa: F821
+            for j in range(12):
+                for r in range(_L):  # noqa: F821
+                    W[(_RT + j) * _L + r] = W[(_RY + j) * _L + r] + half * W[(_RS2 + j) * _L + r]  # noqa: F821
+            _rhs_lanes_nb(W, _RT, _RS3, _RQH)  # noqa: F821
+            for j in range(12):
+                for r in range(_L):  # noqa: F821
+                    W[(_RT + j) * _L + r] = W[(_RY + j) * _L + r] + h * W[(_RS3 + j) * _L + r]  # noqa: F821
+            _rhs_lanes_nb(W, _RT, _RS4, _RQ1)  # noqa: F821
+            for j in range(12):
+                for r in range(_L):  # noqa: F821
+                    W[(_RN + j) * _L + r] = W[(_RY + j) * _L + r] + sixth * (  # noqa: F821
+                        W[(_RS1 + j) * _L + r] + 2.0 * (W[(_RS2 + j) * _L + r] + W[(_RS3 + j) * _L + r])  # noqa: F821
+                        + W[(_RS4 + j) * _L + r])  # noqa: F821
+            for r in range(_L):  # noqa: F821
+                total = 0.0
+                for j in range(12):
+                    total += W[(_RN + j) * _L + r]  # noqa: F821
+                # one test per step: a NaN or an infinity anywhere makes the sum NaN or infinite
+                if abs(total) < np.inf:
+                    for j in range(12):
+                        W[(_RY + j) * _L + r] = W[(_RN + j) * _L + r]  # noqa: F821
+                elif r < nreal and status[r0 + r] < 0:
+                    status[r0 + r] = k
+            if (k + 1) % ratio == 0:
+                row = (k + 1) // ratio
+                for r in range(nreal):
+                    if status[r0 + r] < 0:
+                        for j in range(6):
+                            X[r0 + r, row, j] = W[(_RY + j) * _L + r]  # noqa: F821
+                            V[r0 + r, row, j] = W[(_RY + 6 + j) * _L + r]  # noqa: F821
+
+    ns["_advance_lanes_nb"] = numba.njit(error_model="numpy")(rebind(advance_lanes))
+
     def batch_source(loop):
-        """The batch kernel over runs with ``loop`` = prange or range (one body, two compilations)."""
+        """The batch kernel over blocks of LANES runs with ``loop`` = prange or range (one body, two
+        compilations)."""
         def batch(P, pieces, lift, k0, k1, ratio, h, Y, X, V, status):
             _key = law_key  # noqa: F841
             nruns = Y.shape[0]
-            for rr in loop(nruns):
+            nblocks = (nruns + _L - 1) // _L  # noqa: F821
+            for bb in loop(nblocks):
                 # a prange index is unsigned: mixed with signed sizes it would type as float64
-                r = np.int64(rr)
-                if status[r] < 0:
+                r0 = np.int64(bb) * _L  # noqa: F821
+                nreal = min(_L, nruns - r0)  # noqa: F821
+                live = False
+                for r in range(nreal):
+                    live = live or status[r0 + r] < 0
+                if not live:
+                    continue
+                W = np.empty(_NROWS * _L)  # noqa: F821
+                for r in range(_L):  # noqa: F821
+                    src = r0 + min(r, nreal - 1)
                     # each input is shared (leading size 1) or per run (size nruns)
-                    ip = min(r, P.shape[0] - 1)
-                    iq = min(r, pieces.shape[0] - 1)
-                    il = min(r, lift.shape[0] - 1)
-                    status[r] = _advance_nb(P[ip], pieces[iq], lift[il], k0, k1, ratio, h,  # noqa: F821
-                                            Y[r], X[r], V[r])
+                    ip = min(src, P.shape[0] - 1)
+                    for i in range(P.shape[1]):
+                        W[(_RP + i) * _L + r] = P[ip, i]  # noqa: F821
+                    for j in range(12):
+                        W[(_RY + j) * _L + r] = Y[src, j]  # noqa: F821
+                _advance_lanes_nb(W, pieces, lift, r0, nreal, k0, k1, ratio, h, X, V, status)  # noqa: F821
+                for r in range(nreal):
+                    for j in range(12):
+                        Y[r0 + r, j] = W[(_RY + j) * _L + r]  # noqa: F821
         return batch
 
-    batch_parallel = numba.njit(cache=True, parallel=True)(rebind(batch_source(numba.prange)))
-    batch_serial = jit(rebind(batch_source(range)))
+    batch_parallel = numba.njit(cache=True, parallel=True, error_model="numpy")(rebind(batch_source(numba.prange)))
+    batch_serial = numba.njit(cache=True, error_model="numpy")(rebind(batch_source(range)))
     return types.SimpleNamespace(derivs=derivs, advance=advance, batch_parallel=batch_parallel,
                                  batch_serial=batch_serial, lawset=lawset)
 
@@ -595,7 +776,7 @@ PARALLEL_MIN_RUNS = 2
 
 
 def solve_batch(params, mode, pieces, step, ratio, lift_per_step, x0, v0, progress=None, parallel=None,
-                lawset=None):
+                lawset=None, scratch: dict | None = None):
     """Integrate many runs in one compiled call per chunk (Monte Carlo, ensembles, sweeps).
 
     Each of ``params``, ``pieces``, ``lift_per_step``, ``x0``, ``v0`` is either shared by all runs or
@@ -626,10 +807,16 @@ def solve_batch(params, mode, pieces, step, ratio, lift_per_step, x0, v0, progre
         :data:`PARALLEL_MIN_RUNS` runs up.
     lawset : LawSet, optional
         The runs' law set (:func:`lawset_of`); default: the default law set of ``mode``.
+    scratch : dict, optional
+        Holds the memory of X and V between calls: a call with the same dict writes into the previous
+        call's memory (grown when too small), so the returned arrays of a call are valid only until the
+        next. New memory costs page faults (~1.5 ms per MB on a virtual machine whose host takes freed
+        pages back, 6 MB a 60 s run); a study reduces every run before its next call and reuses it.
 
     Returns
     -------
     X, V : ndarray (nruns, nsteps/ratio + 1, 6)
+        Views of arrays laid out (nruns, 6, nsteps/ratio + 1): ``X[r][:, j]`` is contiguous.
 
     Raises
     ------
@@ -660,8 +847,9 @@ def solve_batch(params, mode, pieces, step, ratio, lift_per_step, x0, v0, progre
     Y = np.empty((nruns, 12))
     Y[:, :6] = x0
     Y[:, 6:] = v0
-    X = np.empty((nruns, n_out + 1, 6))
-    V = np.empty((nruns, n_out + 1, 6))
+    # each run's X, V held coordinate by coordinate ((6, rows) in memory, returned as (rows, 6) views): the
+    # outputs of a run (mbs.outputs.gear_series) read whole coordinates, contiguous in this layout
+    X, V = (_state_buffer(scratch, key, (nruns, 6, n_out + 1)).transpose(0, 2, 1) for key in ("X", "V"))
     X[:, 0], V[:, 0] = Y[:, :6], Y[:, 6:]
     status = np.full(nruns, -1, dtype=np.int64)
     parallel = nruns >= PARALLEL_MIN_RUNS if parallel is None else bool(parallel)
@@ -690,6 +878,17 @@ def solve_batch(params, mode, pieces, step, ratio, lift_per_step, x0, v0, progre
         if parallel:
             numba.set_parallel_chunksize(old_chunksize)
     return X, V
+
+
+def _state_buffer(scratch: dict | None, key: str, shape: tuple) -> np.ndarray:
+    """An uninitialised float64 array of ``shape``: new, or in ``scratch[key]``'s memory (grown if too small)."""
+    need = math.prod(shape)
+    if scratch is None:
+        return np.empty(shape)
+    buf = scratch.get(key)
+    if buf is None or buf.size < need:
+        buf = scratch[key] = np.empty(need)
+    return buf[:need].reshape(shape)
 
 
 def derivatives(ac, mode, laws, X, V, q, dq, lift: float = 0.0) -> np.ndarray:

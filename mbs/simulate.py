@@ -709,7 +709,8 @@ class BatchRunError(SimulationError):
         return (type(self), (str(self), self.t_reached, self.runs))
 
 
-def run_batch(specs, engine: str = "fast", reduce=None, parallel=None, max_runs: int = BATCH_RUNS) -> list:
+def run_batch(specs, engine: str = "fast", reduce=None, parallel=None, max_runs: int = BATCH_RUNS,
+              scratch: dict | None = None) -> list:
     """Many runs: ``[reduce(run(spec)) for spec in specs]``, the fast engine's in compiled batches.
 
     The one batch entry of every study (Monte Carlo, the design load envelope, ...). With the fast engine
@@ -731,6 +732,10 @@ def run_batch(specs, engine: str = "fast", reduce=None, parallel=None, max_runs:
         numba ``prange`` over the runs of a call (default: :func:`mbs.fast_engine.solve_batch`'s rule).
     max_runs : int
         Runs per compiled call at most.
+    scratch : dict, optional
+        Memory of the compiled calls' states, reused from call to call and from batch to batch
+        (:func:`mbs.fast_engine.solve_batch`): a run's ``X``, ``V`` and the series made from them are then
+        valid only inside ``reduce``, which must keep none of them (a Monte Carlo sample keeps numbers).
 
     Returns
     -------
@@ -802,7 +807,7 @@ def run_batch(specs, engine: str = "fast", reduce=None, parallel=None, max_runs:
             t0 = time.perf_counter()
             try:
                 X, V = fast_engine.solve_batch(params, mode, pieces, first.step, first.ratio, lift, x0,
-                                               v0, parallel=parallel, lawset=lawset)
+                                               v0, parallel=parallel, lawset=lawset, scratch=scratch)
             except SimulationError as err:
                 runs = [call[r] for r in getattr(err, "runs", (0,))]
                 raise BatchRunError(str(err), err.t_reached, runs) from None

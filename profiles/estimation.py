@@ -64,9 +64,17 @@ def chi2_band(estimate, dof, confidence: float):
     estimate = np.asarray(estimate, dtype=float)
     # the quantiles of the few distinct dof values only (a Welch dof array holds two or three)
     values, inverse = np.unique(dof, return_inverse=True)
-    hi_q = scipy.stats.chi2.ppf(1 - a / 2, values)[inverse].reshape(dof.shape)
-    lo_q = scipy.stats.chi2.ppf(a / 2, values)[inverse].reshape(dof.shape)
+    lo_q, hi_q = (np.array(q)[inverse].reshape(dof.shape) for q in _chi2_quantiles(a, tuple(values.tolist())))
     return dof * estimate / hi_q, dof * estimate / lo_q
+
+
+@lru_cache(maxsize=256)
+def _chi2_quantiles(a: float, dofs: tuple) -> tuple:
+    """(chi2 quantiles at a/2, at 1 - a/2) of each dof in ``dofs``, as tuples: scipy.stats.chi2.ppf once per
+    (a, dofs) in a process (~1.5 ms a call; a Monte Carlo sample asks for the same five times)."""
+    values = np.array(dofs, dtype=float)
+    return (tuple(scipy.stats.chi2.ppf(a / 2, values).tolist()),
+            tuple(scipy.stats.chi2.ppf(1 - a / 2, values).tolist()))
 
 
 @dataclass(frozen=True)

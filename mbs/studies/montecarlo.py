@@ -29,6 +29,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import threading
 import time
 from dataclasses import dataclass, field
 
@@ -235,10 +236,13 @@ def run_nonlinear_study(study: NonlinearStudy, fn, path, executor=None, workers:
         return {"case": task["case"], "index": task["index"], "factors": task["factors"],
                 "profile_seed": task["profile_seed"], **out}
 
-    with _one_blas_thread(executor is None and workers > 1):
-        records = run_resumable(study.tasks(), path, study.header(), record, fn=fn, batch_fn=batch_fn,
-                                batch_size=batch_size, executor=executor, workers=workers, progress=progress,
-                                mp_context=mp_context, kind="nonlinear-study")
+    try:
+        with _one_blas_thread(executor is None and workers > 1):
+            records = run_resumable(study.tasks(), path, study.header(), record, fn=fn, batch_fn=batch_fn,
+                                    batch_size=batch_size, executor=executor, workers=workers,
+                                    progress=progress, mp_context=mp_context, kind="nonlinear-study")
+    finally:
+        _batch_scratch().clear()  # the batches run in this process (workers = 1): free their memory
     return collect(study, records)
 
 
@@ -396,6 +400,18 @@ def run_sample(task: dict) -> dict:
     return _sample_output(result)
 
 
+_THREAD = threading.local()
+
+
+def _batch_scratch() -> dict:
+    """This thread's memory for the batch states (:func:`mbs.simulate.run_batch` ``scratch``): a worker reuses
+    it from chunk to chunk instead of faulting in ~6 MB of new pages per 60 s sample (:func:`_sample_output`
+    keeps numbers only). One per thread, so that an executor running chunks in threads stays correct."""
+    if not hasattr(_THREAD, "scratch"):
+        _THREAD.scratch = {}
+    return _THREAD.scratch
+
+
 def run_sample_batch(tasks: list) -> list:
     """Many samples in compiled batch calls of the fast engine (:func:`mbs.simulate.run_batch`).
 
@@ -409,7 +425,8 @@ def run_sample_batch(tasks: list) -> list:
     built = [_sample_inputs(t, cache) for t in tasks]
     specs = [simulate.RunSpec(ac, sc, exc, mode=run["mode"], laws=laws) for run, ac, laws, sc, exc in built]
     try:
-        return simulate.run_batch(specs, engine="fast", reduce=_sample_output, max_runs=len(specs))
+        return simulate.run_batch(specs, engine="fast", reduce=_sample_output, max_runs=len(specs),
+                                  scratch=_batch_scratch())
     except simulate.BatchRunError as err:
         k = err.runs[0]
         raise SampleFailure(tasks[k]["case"], tasks[k]["index"], str(err)) from None
