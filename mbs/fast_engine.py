@@ -257,15 +257,15 @@ def _lanes_layout(lawset: LawSet) -> dict:
 
     P: the packed parameters; Y: the state; T: a stage's trial state; S1..S4: the four stage slopes;
     Q0, QH, Q1: road (q, q') at tau = 0, h/2, h (n, r, l, then the rates); FL: the step's lift; N: the new
-    state.
+    state; SUM: its sum (the finiteness test).
     """
     n = lawset.size()
     rows = {"P": 0, "Y": n, "T": n + 12}
     for m in range(4):
         rows[f"S{m + 1}"] = n + 24 + 12 * m
     rows["Q0"], rows["QH"], rows["Q1"] = n + 72, n + 78, n + 84
-    rows["FL"], rows["N"] = n + 90, n + 91
-    rows["size"] = n + 103
+    rows["FL"], rows["N"], rows["SUM"] = n + 90, n + 91, n + 103
+    rows["size"] = n + 104
     return rows
 
 
@@ -460,10 +460,10 @@ def _make_kernels(law_key: int, lawset: LawSet):
     for i, cls in enumerate(lawset):
         kind, j = ("strut", i) if i < 3 else ("tyre", i - 3)
         ns[f"_{kind}_lane_{j}"] = _inline_law(cls.force)
-    for name in ("P", "Y", "T", "S1", "S2", "S3", "S4", "Q0", "QH", "Q1", "FL", "N"):
+    for name in ("P", "Y", "T", "S1", "S2", "S3", "S4", "Q0", "QH", "Q1", "FL", "N", "SUM"):
         ns[f"_R{name}"] = rows[name]
     ns["_NROWS"], ns["_L"] = rows["size"], LANES
-    exec(compile(_lanes_rhs_source(lawset), f"<fast_engine rhs_lanes {law_key:x}>", "exec"), ns)
+    exec(compile(_lanes_rhs_source(lawset), f"<fast_engine rhs_lanes {law_key:x}>", "exec"), ns)  # noqa: S102
     rhs_lanes = ns["rhs_lanes"]
     rhs_lanes.__name__ = rhs_lanes.__qualname__ = "rhs_lanes" + tag
     ns["_rhs_lanes_nb"] = numba.njit(inline="always", error_model="numpy")(rhs_lanes)
@@ -473,6 +473,19 @@ def _make_kernels(law_key: int, lawset: LawSet):
         lane's own pieces, or the shared ones)."""
         _key = law_key  # noqa: F841
         npc = pieces.shape[0]
+        if npc == 1:  # one road for every lane (a Monte Carlo study's fixed profile): evaluated once
+            c = pieces[0, k]
+            _road_row_nb(W, c, half, _RQH, 0)  # noqa: F821
+            _road_row_nb(W, c, h, _RQ1, 0)  # noqa: F821
+            for m in range(6):
+                q0 = c[1 + 4 * (m % 3)] if m < 3 else c[2 + 4 * (m % 3)]
+                qh = W[(_RQH + m) * _L]  # noqa: F821
+                q1 = W[(_RQ1 + m) * _L]  # noqa: F821
+                for r in range(_L):  # noqa: F821
+                    W[(_RQ0 + m) * _L + r] = q0  # noqa: F821
+                    W[(_RQH + m) * _L + r] = qh  # noqa: F821
+                    W[(_RQ1 + m) * _L + r] = q1  # noqa: F821
+            return
         for r in range(_L):  # noqa: F821
             c = pieces[min(r0 + min(r, nreal - 1), npc - 1), k]
             # tau = 0: q = c0, q' = c1 (as advance's stage 1)
@@ -507,9 +520,12 @@ def _make_kernels(law_key: int, lawset: LawSet):
         sixth = h / 6.0
         use_lift = lift.shape[1] > 0
         nlift = lift.shape[0]
+        for r in range(_L):  # noqa: F821
+            W[_RFL * _L + r] = 0.0  # noqa: F821
         for k in range(k0, k1):
-            for r in range(_L):  # noqa: F821
-                W[_RFL * _L + r] = lift[min(r0 + min(r, nreal - 1), nlift - 1), k] if use_lift else 0.0  # noqa: F821
+            if use_lift:
+                for r in range(_L):  # noqa: F821
+                    W[_RFL * _L + r] = lift[min(r0 + min(r, nreal - 1), nlift - 1), k]  # noqa: F821
             _road_lanes_nb(W, pieces, r0, nreal, k, half, h)  # noqa: F821
             _rhs_lanes_nb(W, _RY, _RS1, _RQ0)  # noqa: F821
             for j in range(12):
@@ -529,16 +545,26 @@ def _make_kernels(law_key: int, lawset: LawSet):
                     W[(_RN + j) * _L + r] = W[(_RY + j) * _L + r] + sixth * (  # noqa: F821
                         W[(_RS1 + j) * _L + r] + 2.0 * (W[(_RS2 + j) * _L + r] + W[(_RS3 + j) * _L + r])  # noqa: F821
                         + W[(_RS4 + j) * _L + r])  # noqa: F821
+            # one test per step and lane: a NaN or an infinity anywhere makes the lane's sum NaN or infinite
             for r in range(_L):  # noqa: F821
-                total = 0.0
+                W[_RSUM * _L + r] = 0.0  # noqa: F821
+            for j in range(12):
+                for r in range(_L):  # noqa: F821
+                    W[_RSUM * _L + r] += W[(_RN + j) * _L + r]  # noqa: F821
+            finite = True
+            for r in range(_L):  # noqa: F821
+                finite = finite and abs(W[_RSUM * _L + r]) < np.inf  # noqa: F821
+            if finite:
                 for j in range(12):
-                    total += W[(_RN + j) * _L + r]  # noqa: F821
-                # one test per step: a NaN or an infinity anywhere makes the sum NaN or infinite
-                if abs(total) < np.inf:
-                    for j in range(12):
+                    for r in range(_L):  # noqa: F821
                         W[(_RY + j) * _L + r] = W[(_RN + j) * _L + r]  # noqa: F821
-                elif r < nreal and status[r0 + r] < 0:
-                    status[r0 + r] = k
+            else:
+                for r in range(_L):  # noqa: F821
+                    if abs(W[_RSUM * _L + r]) < np.inf:  # noqa: F821
+                        for j in range(12):
+                            W[(_RY + j) * _L + r] = W[(_RN + j) * _L + r]  # noqa: F821
+                    elif r < nreal and status[r0 + r] < 0:
+                        status[r0 + r] = k
             if (k + 1) % ratio == 0:
                 row = (k + 1) // ratio
                 for r in range(nreal):

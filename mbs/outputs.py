@@ -150,12 +150,15 @@ def small_angle_kinematics(ac, X, V):
 
 def _rows_dot(X, g) -> np.ndarray:
     """``X @ g.T`` for a tall, thin X (nt, 6) as sums of columns: a BLAS product of this shape runs on
-    every core's thread and took ~100 ms instead of ~5 ms on a loaded machine (Monte Carlo workers)."""
+    every core's thread and took ~100 ms instead of ~5 ms on a loaded machine (Monte Carlo workers).
+    Zero coefficients are skipped (for a finite X, adding ``X[:, j] * 0`` changes no sum but the sign of
+    a zero): the attachment vectors have 3-4 non-zero entries of 6."""
     out = np.empty((X.shape[0], g.shape[0]))
     for i in range(g.shape[0]):
         acc = X[:, 0] * g[i, 0]
         for j in range(1, g.shape[1]):
-            acc += X[:, j] * g[i, j]
+            if g[i, j] != 0.0:
+                acc += X[:, j] * g[i, j]
         out[:, i] = acc
     return out
 
@@ -196,7 +199,6 @@ def gear_series(ac, mode, laws, q, dq, X, V, stroke, rate, cosz, lift, lift_arm:
         The lift acts this far ahead of the CG [m] (0: at the CG; a touchdown's lift acts at the whole
         aircraft's CG): its moment enters the pitch acceleration of PSA.
     """
-    nt = X.shape[0]
     fs = strut_forces(ac, mode, laws, stroke, rate)
     wt_rest = np.array(static_loads(ac))
     deflection = tyre_rest_deflections(ac, mode) + q - X[:, 3:6]
@@ -214,8 +216,8 @@ def gear_series(ac, mode, laws, q, dq, X, V, stroke, rate, cosz, lift, lift_arm:
     theta_dd = (ac.d * fz[:, 0] - ac.e * fz[:, 1] - ac.e * fz[:, 2] + lift_arm * lift) / ac.Ip
     out["CGA"] = cga
     out["PSA"] = cga + ac.xp * theta_dd
-    w_now = np.column_stack(static_loads(ac, lift)) if np.any(lift) else np.tile(wt_rest, (nt, 1))
+    w_now = np.column_stack(static_loads(ac, lift)) if np.any(lift) else None  # None: wt_rest in every row
     for i, name in enumerate(DLC_NAMES):
-        out[name] = (ft[:, i] - w_now[:, i]) / wt_rest[i]
+        out[name] = (ft[:, i] - (wt_rest[i] if w_now is None else w_now[:, i])) / wt_rest[i]
     out["zs"], out["theta"], out["phi"] = X[:, 0], X[:, 1], X[:, 2]
     return {k: np.asarray(out[k], dtype=float) for k in SERIES}

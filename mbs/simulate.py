@@ -564,11 +564,12 @@ def _run_fast(ac, scenario, excitation, mode, laws, inp, progress, t_wall) -> Ru
     return result
 
 
-def fast_result(ac, scenario, excitation, mode, laws, inp, X, V, timing: dict) -> RunResult:
+def fast_result(ac, scenario, excitation, mode, laws, inp, X, V, timing: dict, station=None) -> RunResult:
     """The RunResult of a fast-engine state X, V (SPEC DOFs at inp's output rows): outputs, events, settings.
 
     Shared by single runs and the Monte Carlo batches (:func:`mbs.studies.montecarlo.run_sample_batch`),
-    so that a batched sample means exactly what a single run means.
+    so that a batched sample means exactly what a single run means. ``station``: the nose wheel's stations
+    at ``inp.s`` if already known (runs of a batch on one road share them), else computed.
     """
     lift = scenario.lift(inp.t) if scenario.has_lift else np.zeros(inp.t.size)
     series = gear_series(ac, mode, laws, inp.q, inp.dq, X, V, *small_angle_kinematics(ac, X, V), lift,
@@ -579,7 +580,8 @@ def fast_result(ac, scenario, excitation, mode, laws, inp, X, V, timing: dict) -
                          "numba RK4 (fixed step, SPEC small-angle geometry)")
     return RunResult(t=inp.t, s=inp.s, v=inp.v, q=inp.q, dq=inp.dq, series=series, liftoff_events=liftoff,
                      zero_force_events=zero_force, stats_start=lead_in_time(scenario), timing=dict(timing),
-                     settings=settings, X=X, V=V, station=_station(excitation, inp.s),
+                     settings=settings, X=X, V=V,
+                     station=_station(excitation, inp.s) if station is None else station,
                      stats_end=_stats_end(scenario))
 
 
@@ -641,7 +643,9 @@ def _collect(model, scenario, excitation, t, s, v, q, dq, sol, step, output_dt, 
 
 def _check_finite(series, t, step, mode) -> None:
     for k, arr in series.items():
-        if not np.all(np.isfinite(arr)):
+        # a finite sum means every value is finite (one pass, no temporary); an infinite or NaN one is
+        # looked at value by value (finite values may overflow the sum)
+        if not np.isfinite(np.sum(arr)) and not np.all(np.isfinite(arr)):
             bad = int(np.argmax(~np.isfinite(arr)))
             raise SimulationError(f"the state stopped being finite ({k}) at t = {t[bad]:.4f} s; "
                                   f"{_hint(step, mode)}", float(t[bad]))
@@ -813,11 +817,15 @@ def run_batch(specs, engine: str = "fast", reduce=None, parallel=None, max_runs:
                 raise BatchRunError(str(err), err.t_reached, runs) from None
             solve_s = (time.perf_counter() - t0) / len(call)
             del pieces, lift
+            stations = {}  # per road (excitation and inputs): the nose wheel's stations, computed once
             for j, k in enumerate(call):
                 sp = specs[k]
+                road = (id(sp.excitation), id(inputs[j].s))
+                if road not in stations:
+                    stations[road] = _station(sp.excitation, inputs[j].s)
                 try:
                     result = fast_result(sp.ac, sp.scenario, sp.excitation, mode, prepared[k][0], inputs[j],
-                                         X[j], V[j], {"solve_s": solve_s})
+                                         X[j], V[j], {"solve_s": solve_s}, station=stations[road])
                 except SimulationError as err:
                     raise BatchRunError(str(err), err.t_reached, (k,)) from None
                 out[k] = reduce(result)
