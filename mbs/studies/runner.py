@@ -205,11 +205,14 @@ def read_records(path, header: dict | None = None, repair: bool = False, kind: s
     return records
 
 
-def append_record(fh, record: dict) -> None:
-    """One JSON line, flushed and synced: a finished task survives a crash right after it."""
+def append_record(fh, record: dict, sync: bool = True) -> None:
+    """One JSON line, flushed (a finished task survives a crash of the process right after it) and synced
+    (and a crash of the machine; ~7 ms on a virtual disk: a chunk's records are synced once, ``sync=False``
+    for all but its last)."""
     fh.write(json.dumps(record, sort_keys=True) + "\n")
     fh.flush()
-    os.fsync(fh.fileno())
+    if sync:
+        os.fsync(fh.fileno())
 
 
 def run_resumable(tasks, path, header: dict, record_of, fn=None, batch_fn=None, batch_size: int = 32,
@@ -255,16 +258,16 @@ def run_resumable(tasks, path, header: dict, record_of, fn=None, batch_fn=None, 
         if path.stat().st_size == 0:
             append_record(fh, {"header": header})
 
-        def record(task, out):
-            append_record(fh, record_of(task, out))
+        def record(task, out, sync=True):
+            append_record(fh, record_of(task, out), sync)
 
         if batch_fn is None:
             run_tasks(fn, todo, executor=executor, workers=workers, progress=progress, on_result=record,
                       mp_context=mp_context)
         else:
             def record_chunk(chunk, outs):
-                for task, out in zip(chunk, outs):
-                    record(task, out)
+                for j, (task, out) in enumerate(zip(chunk, outs)):
+                    record(task, out, sync=j == len(chunk) - 1)
                 if progress:
                     progress(len(chunk))
 
