@@ -259,6 +259,37 @@ def test_batch_equals_single_runs_bit_for_bit(ac, short_taxi, mode, parallel):
     np.testing.assert_array_equal(Xs[0], X1)
 
 
+def test_batch_lanes_blocks_and_scratch_bit_for_bit(ac, short_taxi):
+    """Six runs fill one block of fe.LANES lanes and part of the next (the shared-road path of the lanes
+    kernel, per-run parameters and starts); each equals its single run bit for bit, and a second call
+    through the same scratch memory gives the same states as a call with fresh memory."""
+    inp = short_taxi
+    laws = gear_laws(ac)
+    acs = [ac.replace(Ms=ac.Ms * f, Cn=ac.Cn * (2.0 - f)) for f in (0.9, 0.95, 1.0, 1.03, 1.07, 1.12)]
+    P = np.stack([fe.pack_parameters(a, "nonlinear", laws) for a in acs])
+    x0 = np.outer(np.linspace(0.5, 1.5, len(acs)), inp.x0)
+    scratch = {}
+    for _ in range(2):
+        Xb, Vb = fe.solve_batch(P, "nonlinear", inp.pieces, inp.step, inp.ratio, None, x0, inp.v0,
+                                parallel=False, scratch=scratch)
+        for r, a in enumerate(acs):
+            X, V = fe.solve(a, "nonlinear", laws, inp.pieces, inp.step, inp.ratio, None, x0[r], inp.v0)
+            np.testing.assert_array_equal(Xb[r], X)
+            np.testing.assert_array_equal(Vb[r], V)
+    assert np.shares_memory(Xb, scratch["X"])
+
+
+def test_batch_failure_names_only_the_failed_run(ac):
+    """A non-finite road in run 5 (lane 1 of the second block) fails run 5 alone, at its own step."""
+    step = 5e-4
+    batch = np.stack([flat_pieces(2000, step)] * 6)
+    batch[5, 700, 3] = np.nan  # step 700 starts at 0.35 s
+    with pytest.raises(fe.FastEngineError, match=r"in run\(s\) 5 at t = 0\.3500 s") as err:
+        fe.solve_batch(fe.pack_parameters(ac), "nonlinear", batch, step, 10, None, np.zeros(6), np.zeros(6),
+                       parallel=False)
+    assert err.value.runs == (5,)
+
+
 def test_batch_sizes_must_agree(ac, short_taxi):
     inp = short_taxi
     P = np.stack([fe.pack_parameters(ac)] * 3)
