@@ -180,11 +180,11 @@ def main() -> None:
                       f"CPU {c:7.1f} s   CPU ratio {c / (args.samples * k):5.2f}   load {load()}")
     (now, now_c), (base, base_c) = best[HERE], best[args.baseline]
     bound_c = args.samples * k
-    print(f"{'':<10}{'target':>10}{'bound':>10}{'before':>10}{'after':>10}{"ratio":>18}")
+    print(f"{'':<10}{'target':>10}{'bound':>10}{'before':>10}{'after':>10}{'ratio':>18}")
     print(f"{'wall [s]':<10}{1.5 * ideal:10.1f}{ideal:10.1f}{base:10.1f}{now:10.1f}"
-          f"{f"  {now / ideal:.2f} (was {base / ideal:.2f})":>18}")
+          f"{f'  {now / ideal:.2f} (was {base / ideal:.2f})':>18}")
     print(f"{'CPU [s]':<10}{1.5 * bound_c:10.1f}{bound_c:10.1f}{base_c:10.1f}{now_c:10.1f}"
-          f"{f"  {now_c / bound_c:.2f} (was {base_c / bound_c:.2f})":>18}")
+          f"{f'  {now_c / bound_c:.2f} (was {base_c / bound_c:.2f})':>18}")
     print(f"mc --nonlinear: speed-up {base / now:.2f}x wall, {base_c / now_c:.2f}x CPU; target ratio <= 1.5: wall "
           f"{'met' if now / ideal <= 1.5 else 'NOT met'}, CPU {'met' if now_c / bound_c <= 1.5 else 'NOT met'}")
     if args.profile_samples:
