@@ -25,9 +25,13 @@ so that the compiled loop takes only arrays and floats, and a batch of parameter
 nparams) array. The kernels are made per law set: the gear-force function is generated for its laws'
 argument counts and offsets, so no parameter name is written in this module.
 
-Two compiled entry points share one per-run stepping loop, so a batch reproduces single runs bit for bit:
-a single run, and a batch over runs (``prange`` over runs with dynamic scheduling, the default from two
-runs up, or a serial loop; bench/bench_engines.py measures both). Python is re-entered between
+Two compiled entry points: a single run (:func:`solve`), and a batch over runs (:func:`solve_batch`) that
+integrates :data:`LANES` runs side by side, every quantity of the four runs one row of a work array, so
+that the compiler puts them into one SIMD register (structure of arrays; ~1.8-2.3x the single-run loop's
+throughput per core, bench/bench_mc_overhead.py). Its right-hand side is generated from the law set like
+the gear function and performs the single run's operations in the same order, so a batch reproduces single
+runs bit for bit (tested). Blocks of runs go through ``prange`` with dynamic scheduling (the default from
+two runs up) or a serial loop; bench/bench_engines.py measures both. Python is re-entered between
 chunks of steps only (:data:`CHUNK_STEPS`), for progress reporting and so that Ctrl-C stops a run
 within a chunk's time (about 20 ms).
 
