@@ -22,36 +22,56 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parents[1]
 TARGET_S = 3.0
 PHASES = r'''
-import sys, time, functools
+import sys, time, functools, os
 T = {}
 def wrap(owner, name, label):
-    f = getattr(owner, name)
+    f = getattr(owner, name, None)
+    if f is None:
+        return
     @functools.wraps(f)
     def g(*a, **k):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         try:
             return f(*a, **k)
         finally:
-            T[label] = T.get(label, 0.0) + time.perf_counter() - t0
+            w, c = T.get(label, (0.0, 0.0))
+            T[label] = (w + time.perf_counter() - t0, c + time.process_time() - c0)
     setattr(owner, name, g)
-t0 = time.perf_counter()
+t0, c0 = time.perf_counter(), time.process_time()
 from mbs.cli import main
-import mbs.cli.run as R, mbs.cli.output as O, mbs.simulate as S, mbs.plots.run as P
-import psd_reference.statlin as SL, mbs.excitation as E
-T["imports before the run"] = time.perf_counter() - t0
+import mbs.cli.run as R, mbs.cli.output as O, mbs.simulate as S, mbs.loadspectra as L
+import psd_reference.statlin as SL, psd_reference.pem as PEM, mbs.excitation as E
+T["imports before the run"] = (time.perf_counter() - t0, time.process_time() - c0)
 wrap(SL, "resolve_gear_laws", "gear laws (statistical linearisation check)")
 wrap(E, "synthesised", "excitation (profile synthesis)")
 wrap(S, "run", "simulate.run (inputs, compile/cache load, solve, outputs)")
 wrap(S.RunResult, "statistics", "statistics (Welch, band limit, ride)")
-wrap(R, "write_csv", "CSV (timeseries, inputs, welch)")
-wrap(P, "plot_time_histories", "plots: build timeseries.png")
-wrap(P, "plot_welch", "plots: build welch.png")
-import matplotlib.figure
-wrap(matplotlib.figure.Figure, "savefig", "plots: savefig (draw, PNG)")
+wrap(PEM, "pem_response", "PEM reference")
+wrap(L, "level_crossings", "level crossings")
+wrap(L, "rainflow_spectra", "rainflow")
+wrap(S.RunResult, "summary", "summary")
+wrap(O, "write_csv", "CSV writes in the main thread (inputs, welch, crossings)")
+wrap(O.BackgroundCSV, "wait", "waiting for the background timeseries.csv")
+wrap(R, "_write_spectra", "crossings.csv + rainflow.csv")
+for mod, names in (("mbs.plots.run", ("plot_time_histories", "plot_welch")),
+                   ("mbs.plots.loadspectra", ("plot_crossings", "plot_rainflow")),
+                   ("mbs.plots.render", ())):
+    try:
+        m = __import__(mod, fromlist=["_"])
+    except ImportError:
+        continue
+    for n in names:
+        wrap(m, n, f"plots: {n}")
+import mbs.plots.render as PR
+wrap(PR.PngRenderer, "__init__", "plots: fork the figure process")
+wrap(PR.PngRenderer, "submit", "plots: send the figure jobs")
+wrap(PR.PngRenderer, "wait", "plots: wait for the figure process")
 wrap(O, "_sha256", "manifest hashes")
-t1 = time.perf_counter()
+t1, c1 = time.perf_counter(), time.process_time()
 main(sys.argv[1:])
-T["main"] = time.perf_counter() - t1
+T["main (all of the run)"] = (time.perf_counter() - t1, time.process_time() - c1)
+ch = os.times()
+T["children's CPU (forked renderers)"] = (float("nan"), ch.children_user + ch.children_system)
 print("PHASES", repr(T), file=sys.stderr)
 '''
 
@@ -88,10 +108,12 @@ def phases(argv: list, tmp: Path) -> None:
     out = subprocess.run([sys.executable, "-c", PHASES, *argv, "--out", str(tmp / "phases")], env=env,
                          check=True, capture_output=True, text=True, cwd=HERE)
     line = [ln for ln in out.stderr.splitlines() if ln.startswith("PHASES")][-1]
-    times = eval(line[len("PHASES "):])  # our own child's dict of floats
-    print(f"where the time goes in this checkout (load {load()}):")
-    for name, s in times.items():
-        print(f"  {name:<58} {s:6.2f} s")
+    times = eval(line[len("PHASES "):], {"nan": float("nan")})  # our own child's dict of floats
+    print(f"where the time goes in this checkout (load {load()}; wall and CPU of this process, nested phases "
+          "overlap):")
+    print(f"  {'phase':<62} {'wall [s]':>8} {'CPU [s]':>8}")
+    for name, (w, c) in times.items():
+        print(f"  {name:<62} {w:8.2f} {c:8.2f}")
 
 
 def main() -> None:

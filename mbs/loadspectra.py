@@ -20,7 +20,7 @@ all, since 0 Hz is outside the band). A run whose speed varies (takeoff, landing
 per km of the distance travelled in the window and has no Rice curve: it is not stationary.
 
 Rainflow. ASTM E1049-85 section 5.4.4 (the three-point rule, with half cycles for the ranges containing the
-starting point and for the residue) by the ``rainflow`` package, on the full record (the physical load
+starting point and for the residue) as the ``rainflow`` package counts them (compiled), on the full record (the physical load
 history) in the window: a cycle's range ``S`` and mean, ``n = 1`` or ``1/2``. Cycles per km are binned in a
 range-mean matrix. With an S-N slope ``m`` the relative Miner damage per km is ``D = sum n_i S_i^m / L``
 [(unit)^m / km]: the damage of an S-N curve ``N(S) = C S^-m`` with ``C = 1`` in the response's unit (m/s^2
@@ -309,16 +309,16 @@ class Cycles:
 
 
 def rainflow_cycles(x) -> Cycles:
-    """ASTM E1049-85 rainflow cycles (section 5.4.4) of a record, by the ``rainflow`` package."""
-    import rainflow
+    """ASTM E1049-85 rainflow cycles (section 5.4.4) of a record: the ``rainflow`` package's
+    ``extract_cycles``, compiled (:mod:`mbs._rainflow_kernel`: the same cycles in the same order)."""
+    from ._rainflow_kernel import extract_cycles
 
     tp = turning_points(x)
-    rows = list(rainflow.extract_cycles(tp.tolist())) if tp.size >= 2 else []
-    if not rows:
+    if tp.size < 2:
         empty = np.zeros(0)
         return Cycles(empty, empty, empty)
-    arr = np.asarray([r[:3] for r in rows], dtype=float)
-    return Cycles(range=arr[:, 0], mean=arr[:, 1], count=arr[:, 2])
+    rng, mean, count = extract_cycles(np.ascontiguousarray(tp, dtype=np.float64))
+    return Cycles(range=rng, mean=mean, count=count)
 
 
 @dataclass(frozen=True)

@@ -206,7 +206,9 @@ def ride_indices(a, fs: float, sel) -> dict:
     """
     from psd_reference.comfort import MTVV_TAU_S, mtvv_of_weighted, rms_of_weighted, vdv_of_weighted, weight_signal
 
-    aw = weight_signal(a, fs)[sel]
+    from ._iir_kernel import sosfilt
+
+    aw = weight_signal(a, fs, sosfilt=sosfilt)[sel]  # scipy's sosfilt, compiled (the same digits)
     out = {"aw": rms_of_weighted(aw), "vdv": vdv_of_weighted(aw, fs)}
     out["mtvv"] = mtvv_of_weighted(aw, fs, MTVV_TAU_S) if aw.size >= round(MTVV_TAU_S * fs) else None
     return out

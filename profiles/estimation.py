@@ -55,6 +55,30 @@ def welch_dof(nperseg: int, nseg: int, noverlap: int) -> float:
     return 2.0 * nseg / (1.0 + 2.0 * acc)
 
 
+def chi2_ppf(q, df) -> np.ndarray:
+    """Quantile ``q`` of the chi-square distribution with ``df`` degrees of freedom (broadcast).
+
+    ``2 P^-1(df/2, q)`` with ``P^-1`` the inverse regularised lower incomplete gamma function: what
+    ``scipy.stats.chi2.ppf`` computes (its ``_ppf``), bit for bit, for ``df > 0`` and ``0 < q < 1`` (0 at
+    ``q = 0``, inf at ``q = 1``, nan elsewhere, as there), without importing scipy.stats (about a second of a
+    command's start: it builds every distribution's docstring).
+
+    References
+    ----------
+    Abramowitz & Stegun (1964), 26.4.1 (chi-square as a gamma distribution of shape df/2, scale 2).
+    """
+    import scipy.special
+
+    q, df = np.broadcast_arrays(np.asarray(q, dtype=float), np.asarray(df, dtype=float))
+    out = np.full(q.shape, np.nan)
+    good = (df > 0) & (q >= 0) & (q <= 1)
+    inner = good & (q > 0) & (q < 1)
+    out[inner] = 2 * scipy.special.gammaincinv(df[inner] / 2, q[inner])
+    out[good & (q == 0)] = 0.0
+    out[good & (q == 1)] = np.inf
+    return out
+
+
 def chi2_band(estimate, dof, confidence: float):
     """Two-sided chi-square confidence interval ``(nu G/chi2_{1-a/2}, nu G/chi2_{a/2})`` of a PSD estimate."""
     if not 0.0 < confidence < 1.0:
@@ -64,8 +88,8 @@ def chi2_band(estimate, dof, confidence: float):
     estimate = np.asarray(estimate, dtype=float)
     # the quantiles of the few distinct dof values only (a Welch dof array holds two or three)
     values, inverse = np.unique(dof, return_inverse=True)
-    hi_q = scipy.stats.chi2.ppf(1 - a / 2, values)[inverse].reshape(dof.shape)
-    lo_q = scipy.stats.chi2.ppf(a / 2, values)[inverse].reshape(dof.shape)
+    hi_q = chi2_ppf(1 - a / 2, values)[inverse].reshape(dof.shape)
+    lo_q = chi2_ppf(a / 2, values)[inverse].reshape(dof.shape)
     return dof * estimate / hi_q, dof * estimate / lo_q
 
 

@@ -190,12 +190,53 @@ def _design_wk_sos(fs: float) -> np.ndarray:
     rows = []
     for num, den, fp in _sections():
         c = 2 * math.pi * fp / math.tan(math.pi * fp / fs)
-        b, a = scipy.signal.bilinear(num, den, fs=c / 2.0)  # scipy maps s = 2 fs' (z-1)/(z+1)
+        b, a = bilinear(num, den, fs=c / 2.0)  # maps s = 2 fs' (z-1)/(z+1)
         b = np.concatenate([np.zeros(3 - b.size), b]) if b.size < 3 else b
         rows.append(np.concatenate([b / a[0], a / a[0]]))
     sos = np.array(rows)
     sos[0, :3] *= WK_PARAMS["K"]
     return sos
+
+
+def bilinear(b, a, fs: float) -> tuple:
+    """Digital filter ``(b, a)`` of the analogue ``H(s) = b(s)/a(s)`` by ``s = 2 fs (z - 1)/(z + 1)``.
+
+    What ``scipy.signal.bilinear`` (scipy 1.17) computes, with the same operations in the same order
+    (``(z + 1)/sqrt(2 fs)`` and ``(z - 1) sqrt(2 fs)`` as polynomials, then divided by the denominator's
+    first coefficient), so the coefficients are scipy's bit for bit, without importing scipy.signal (which
+    imports scipy.stats: about a second of a run's CPU time).
+
+    Parameters
+    ----------
+    b, a : array_like
+        Analogue numerator and denominator, descending powers of s (leading zeros ignored).
+    fs : float
+        Sample rate [Hz]; no prewarping here.
+
+    Returns
+    -------
+    b, a : ndarray
+        Digital numerator and denominator in descending powers of z, ``a[0] = 1``.
+
+    References
+    ----------
+    Oppenheim A.V., Schafer R.W., "Discrete-Time Signal Processing", 3rd ed. (2010), section 7.2.2.
+    """
+    b = np.trim_zeros(np.atleast_1d(np.asarray(b, dtype=float)), "f")
+    a = np.trim_zeros(np.atleast_1d(np.asarray(a, dtype=float)), "f")
+    fs = _check_fs(fs)
+    fac = np.sqrt(fs * 2)
+    zp1 = np.polynomial.Polynomial((+1, 1)) / fac
+    zm1 = np.polynomial.Polynomial((-1, 1)) * fac
+    n = max(len(a), len(b)) - 1
+    numerator = sum(b_ * zp1 ** (n - q) * zm1 ** q for q, b_ in enumerate(b[::-1]))
+    denominator = sum(a_ * zp1 ** (n - p) * zm1 ** p for p, a_ in enumerate(a[::-1]))
+    num, den = numerator.coef[::-1].copy(), np.trim_zeros(denominator.coef[::-1].copy(), "f")
+    num, den = num / den[0], den / den[0]
+    lead = 0
+    while lead < num.size - 1 and abs(num[lead]) <= 1e-14:  # scipy.signal.normalize's trimming
+        lead += 1
+    return num[lead:], den
 
 
 def _check_fs(fs) -> float:
@@ -215,7 +256,7 @@ def _check_record(a, fs, min_samples: int = 2):
     return a, _check_fs(fs)
 
 
-def weight_signal(a, fs: float, method: str = "iir") -> np.ndarray:
+def weight_signal(a, fs: float, method: str = "iir", sosfilt=None) -> np.ndarray:
     """Wk-weighted acceleration a_w(t) of a record sampled at ``fs``.
 
     Parameters
@@ -227,6 +268,9 @@ def weight_signal(a, fs: float, method: str = "iir") -> np.ndarray:
     method : {"iir", "fft"}
         ``iir``: causal digital filter :func:`wk_sos` (needs fs > 200 Hz); ``fft``: complex Wk on the DFT
         bins (exact for a record periodic in its length). See the module docstring for their errors.
+    sosfilt : callable, optional
+        ``sosfilt(sos, x) -> y`` for a 1-D float64 record, in place of ``scipy.signal.sosfilt`` (the same
+        recursion: ``mbs``'s compiled one spares a run the import of scipy.signal); ``iir`` only.
 
     Returns
     -------
@@ -239,6 +283,8 @@ def weight_signal(a, fs: float, method: str = "iir") -> np.ndarray:
     """
     a, fs = _check_record(a, fs)
     if method == "iir":
+        if sosfilt is not None and a.ndim == 1:
+            return sosfilt(wk_sos(fs), np.ascontiguousarray(a, dtype=np.float64))
         return scipy.signal.sosfilt(wk_sos(fs), a, axis=-1)
     if method == "fft":
         n = a.shape[-1]

@@ -648,6 +648,81 @@ def check_file_laws(cal_ac: Aircraft, laws, condition: dict, shape: dict) -> tup
     return mismatch, linearised
 
 
+def law_check_cache_dir() -> Path | None:
+    """Where :func:`cached_check_file_laws` keeps its results: ``$TAXISIM_CACHE_DIR``, else
+    ``$XDG_CACHE_HOME/taxisim`` or ``~/.cache/taxisim``, then ``gear-law-checks``; None if
+    ``TAXISIM_CACHE_DIR`` is empty (no disk cache)."""
+    import os
+
+    root = os.environ.get("TAXISIM_CACHE_DIR")
+    if root is None:
+        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+        root = os.path.join(base, "taxisim")
+    elif not root:
+        return None
+    return Path(root) / "gear-law-checks"
+
+
+_CODE_DIGEST: list = []
+
+
+def _code_digest() -> str:
+    """SHA-256 of the source of every module a law check can depend on (psd_reference and profiles): a
+    cached result is used only by the same code that computed it."""
+    import hashlib
+
+    if not _CODE_DIGEST:
+        h = hashlib.sha256()
+        here = Path(__file__).resolve().parent
+        for root in (here, here.parent / "profiles"):
+            for f in sorted(root.rglob("*.py")):
+                h.update(str(f.relative_to(root.parent)).encode())
+                h.update(f.read_bytes())
+        _CODE_DIGEST.append(h.hexdigest())
+    return _CODE_DIGEST[0]
+
+
+def cached_check_file_laws(cal_ac: Aircraft, laws, condition: dict, shape: dict) -> tuple:
+    """:func:`check_file_laws`, its result kept on disk (:func:`law_check_cache_dir`) for the next process.
+
+    The key is the SHA-256 of everything the check reads, exactly (the pickled aircraft at its taxi mass,
+    laws, condition and shape: every value of the file, and any in-memory change to it) and of the code
+    (:func:`_code_digest`); a result is a small JSON file written whole (temporary file, then rename).
+    An unreadable, corrupt or unwritable cache is ignored: the check is then computed.
+    """
+    import hashlib
+    import json
+    import os
+    import pickle
+
+    folder = law_check_cache_dir()
+    try:
+        blob = pickle.dumps((cal_ac, tuple(laws), sorted(condition.items()), sorted(shape.items())), protocol=4)
+    except Exception:  # noqa: BLE001 - an object that does not pickle: no disk cache for it
+        folder = None
+    if folder is None:
+        return check_file_laws(cal_ac, laws, condition, shape)
+    key = hashlib.sha256(blob + _code_digest().encode()).hexdigest()
+    path = folder / f"{key}.json"
+    try:
+        data = json.loads(path.read_text())
+        mismatch = {k: tuple(float(x) for x in v) for k, v in data["mismatch"].items()}
+        linearised = None if data["linearised"] is None else {k: float(v) for k, v in data["linearised"].items()}
+        return mismatch, linearised
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        pass
+    mismatch, linearised = check_file_laws(cal_ac, laws, condition, shape)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        tmp = folder / f".{key}.{os.getpid()}.tmp"
+        tmp.write_text(json.dumps({"mismatch": {k: list(v) for k, v in mismatch.items()},
+                                   "linearised": linearised}))
+        os.replace(tmp, path)
+    except OSError:
+        pass
+    return mismatch, linearised
+
+
 #: resolutions already made in this process, keyed by everything they depend on (a study resolves the
 #: same file for every sample)
 _RESOLVED: dict = {}
@@ -727,7 +802,7 @@ def _resolve(ac: Aircraft, cal_ac: Aircraft, shape: dict, record, keep_file_laws
             note=f"{file} has no [nonlinear] gear laws: calibrated them at taxi mass, "
                  f"{where(new_record)} ({seconds:.2f} s; `taxisim calibrate --write FILE` stores them)")
     file_laws = tuple(ac.gear_law(g) for g in GEAR_NAMES)
-    mismatch, linearised = check_file_laws(cal_ac, file_laws, condition, shape)
+    mismatch, linearised = cached_check_file_laws(cal_ac, file_laws, condition, shape)
     changed = {}
     if record is not None:
         for key in CALIBRATION_INPUTS:

@@ -41,3 +41,17 @@ def assert_png(path, min_size=(400, 300)) -> None:
     height, width = img.shape[:2]
     assert width >= min_size[0] and height >= min_size[1], (path, img.shape)
     assert float(img[..., :3].var()) > 1e-3, f"{path} looks blank"
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _private_cache_dir(tmp_path_factory):
+    """Disk caches (the gear-law check, psd_reference.statlin.law_check_cache_dir) in a folder of this test
+    session, not the user's ~/.cache: a test never sees a result another session left (subprocesses inherit
+    the variable)."""
+    old = os.environ.get("TAXISIM_CACHE_DIR")
+    os.environ["TAXISIM_CACHE_DIR"] = str(tmp_path_factory.mktemp("taxisim-cache"))
+    yield
+    if old is None:
+        os.environ.pop("TAXISIM_CACHE_DIR", None)
+    else:
+        os.environ["TAXISIM_CACHE_DIR"] = old

@@ -1,5 +1,7 @@
 """mbs/plots/run.py: the decimation for drawing keeps every pixel column's extremes; the figures are laid
 out without a measuring pass and still hold every panel."""
+import types
+
 import numpy as np
 import pytest
 
@@ -61,3 +63,81 @@ def test_fixed_layout_margins_in_inches():
     ax = fig.axes[0].get_position()
     assert fig.axes[1].get_position().x0 * 10 == pytest.approx(1.0)
     assert (1.0 - ax.x1) * 10 == pytest.approx(0.5) and (1.0 - ax.y1) * 5 == pytest.approx(1.0)
+
+
+def _loglog_figure(freeze: bool):
+    from mbs.plots.fastdraw import fixed_layout as layout
+    from mbs.plots.fastdraw import freeze_minor_ticks
+    from profiles.plots import figure
+
+    fig = figure(figsize=(6, 4))
+    axes = fig.subplots(1, 2, sharex=True)
+    f = np.geomspace(0.05, 500.0, 400)
+    for ax in axes:
+        ax.loglog(f, 1e-3 / (1.0 + f**2), color="C0")
+        ax.grid(True, which="both", alpha=0.3)
+    layout(fig, left=0.8, right=0.2, bottom=0.5, top=0.3, hspace=0.2, wspace=0.4)
+    if freeze:
+        freeze_minor_ticks(fig)
+    return fig
+
+
+def _pixels(fig):
+    import io
+
+    from matplotlib import image
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=80)
+    buf.seek(0)
+    return image.imread(buf)
+
+
+def test_frozen_minor_ticks_are_the_decades_multiples_and_draw_the_same_pixels():
+    """freeze_minor_ticks: the minor ticks of a log axis from 0.05 to 500 are k 10^d (k = 2..9) inside the
+    view (closed form), drawn as one line per axis with no Tick objects, and the figure's pixels are
+    matplotlib's own drawing of its minor ticks and grid (antialiasing rounding at most)."""
+    from matplotlib.lines import Line2D
+    from matplotlib.ticker import NullLocator
+
+    fig = _loglog_figure(True)
+    ax = fig.axes[0]
+    lo, hi = ax.get_xlim()
+    expected = sorted(k * 10.0**d for d in range(-3, 4) for k in range(2, 10) if lo <= k * 10.0**d <= hi)
+    marks = [a for a in ax.get_children() if isinstance(a, Line2D) and a.get_marker() in (2, 3)]
+    xs = [m for m in marks if m.get_marker() == 3]  # TICKDOWN: the x axis
+    assert len(xs) == 1 and np.allclose(np.sort(xs[0].get_xdata()), expected, rtol=1e-12)
+    assert isinstance(ax.xaxis.get_minor_locator(), NullLocator)
+    assert isinstance(fig.axes[1].xaxis.get_minor_locator(), NullLocator)  # the shared axis too
+    frozen, plain = _pixels(fig), _pixels(_loglog_figure(False))
+    assert frozen.shape == plain.shape
+    diff = np.abs(frozen[..., :3] - plain[..., :3]).max(axis=-1)
+    # no mark missing or moved: a minor grid line (alpha 0.3) differs from white by ~24 levels, a mark by ~200
+    assert np.count_nonzero(diff > 8 / 255) == 0
+
+
+def test_time_histories_legend_sits_between_title_and_axes(tmp_path):
+    """The legend's bottom is just above the top panel (no empty band under the title) and below the title."""
+    import io
+
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    from mbs.plots.run import plot_time_histories
+
+    t = np.linspace(-10.0, 30.0, 4001)
+    names = ("CGA", "PSA", "NGDLC", "MGDLC_R", "MGDLC_L")
+    result = types.SimpleNamespace(  # the fields plot_time_histories reads
+        t=t, v=np.full(t.size, 27.0), station=None, stats_start=0.0, stats_end=30.0, q=np.zeros((t.size, 3)),
+        settings={"output_dt_s": 0.01, "excitation": {"source": "synthesised"}},
+        series={k: np.sin(t * (i + 1)) for i, k in enumerate(names)})
+
+    fig = plot_time_histories(result, "a one-line title (the band line follows)", band=(0.1, 30.0))
+    canvas = FigureCanvasAgg(fig)
+    fig.savefig(io.BytesIO(), format="png", dpi=100)
+    r = canvas.get_renderer()
+    legend = fig.legends[0].get_window_extent(r)
+    top_axes = fig.axes[0].get_window_extent(r)
+    title = fig._suptitle.get_window_extent(r)
+    gap_in = (legend.y0 - top_axes.y1) / fig.dpi
+    assert 0.0 <= gap_in < 0.2, gap_in  # it was 0.45 in with the old fixed margins
+    assert legend.y1 <= title.y0 + 1.0

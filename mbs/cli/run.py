@@ -419,6 +419,8 @@ def run_cli(args) -> int:
     scenario = _scenario(args, prof, ac)
     _check_record(scenario, args)
     _check_size(scenario, args.step)
+    from ..plots.render import PngRenderer
+    pngs = None if args.no_plots else PngRenderer()  # a child imports matplotlib while this one solves
     mode = LINEAR if args.linear else NONLINEAR
     laws, law_record = None, None
     if mode == NONLINEAR:
@@ -515,6 +517,11 @@ def run_cli(args) -> int:
     nonstationary = None if speed_ref is not None else f"speed {speeds}"
     from ..outputs import SERIES, SERIES_UNITS
     with safe_output(args.out, "run", args.force) as tmp:
+        if pngs is not None:  # drawn by the child while this process writes the tables
+            from ..plots.run import png_jobs
+            pngs.submit(png_jobs(tmp, result, stats, pem, crossings, cycles, title, nonstationary,
+                                 events=exc.event_elevation(result.s) if events else None,
+                                 touchdown=(ac, scenario, loads, laws) if touchdown else None))
         units = ", ".join(f"{k} [{SERIES_UNITS[k]}]" for k in SERIES)
         lead = (f"t = 0, s = 0 at the scenario's start; the {result.lead_in_s:g} s lead-in has t < 0, the "
                 f"{summary['run_out_s']:g} s run-out t > {result.stats_end:g} s (neither is in the statistics)"
@@ -546,27 +553,15 @@ def run_cli(args) -> int:
                                     "of a changing spectrum and has no chi-square band"))
         write_json(tmp / "summary.json", summary)
         _write_spectra(tmp, crossings, cycles, title)
-        if not args.no_plots:
-            from ..plots.run import plot_time_histories, plot_welch
-            fig = plot_time_histories(result, title, stats=stats,
-                                      events=exc.event_elevation(result.s) if events else None)
-            fig.savefig(tmp / "timeseries.png", dpi=100)
-            fig = plot_welch(stats, pem, title, nonstationary=nonstationary)
-            fig.savefig(tmp / "welch.png", dpi=100)
-            from ..plots.loadspectra import plot_crossings, plot_rainflow
-            plot_crossings(crossings, title).savefig(tmp / "crossings.png", dpi=100)
-            plot_rainflow(cycles, title).savefig(tmp / "rainflow.png", dpi=100)
         if touchdown:
             from ..touchdown import touchdown_series
             write_csv(tmp / "touchdown.csv", touchdown_series(result, ac, scenario, laws),
                       header_comment=f"taxisim run: {title}\ntouchdown: vertical ground load over the static wheel "
                                      "load at rest, stroke from full extension [m], load factors n = 1 + a/g, "
                                      "lift [N]; t = 0 at main-gear contact")
-            if not args.no_plots:
-                from ..plots.run import plot_touchdown
-                fig = plot_touchdown(result, ac, scenario, loads, title, laws=laws)
-                fig.savefig(tmp / "touchdown.png", dpi=100)
         timeseries.wait()
+        if pngs is not None:
+            pngs.wait()
     if events:
         print(f"events ({len(events)}), added to the wheel inputs after all preprocessing of the profile"
               + (" (the replay's detrend and high-pass never touch them)" if args.profile else "") + ": "

@@ -1,6 +1,8 @@
 """Plots of load spectra (SPEC section 18): exceedance curves beside Rice's formula, rainflow matrices.
 
-They take the result objects of :mod:`mbs.loadspectra` and return a Figure; nothing is shown or saved.
+They take the result objects of :mod:`mbs.loadspectra` and return a Figure; nothing is shown or saved. Both
+are laid out with fixed margins in inches (the ones ``tight_layout`` gave them, with room for wider tick
+labels) and drawn once, by ``savefig`` (:mod:`mbs.plots.fastdraw`).
 """
 from __future__ import annotations
 
@@ -8,6 +10,11 @@ import numpy as np
 
 from profiles.plots import figure
 from psd_reference.linear_model import MAIN_RESPONSES, RESPONSE_UNITS, response_key
+
+from .fastdraw import fixed_layout, fixed_title, freeze_minor_ticks
+
+#: height of one line of a 9 pt figure title [in]
+TITLE_LINE_IN = 0.16
 
 
 def _grid(figsize):
@@ -53,14 +60,18 @@ def plot_crossings(lc, title: str | None = None):
             ax.set_ylim(0.5 / lc.distance_km, 100.0 * positive.max())  # headroom: the legend above the curves
         ax.set_xlabel(f"level a [{_unit(unit)}]")
         ax.set_ylabel("up-crossings of a per km")
-        ax.set_title(name if key == name else f"{name} (right main)")
+        fixed_title(ax, name if key == name else f"{name} (right main)")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=6.5, loc="upper right", framealpha=0.8)
     dotted = "; dotted: PEM mean +/- 1, 2, 3 sigma" if lc.rice_per_km(lc.names[0], "pem") is not None else ""
     note = (f"Level crossings over {lc.distance_km:.3g} km ({lc.duration_s:g} s); lowest drawn: one crossing in "
             f"the record{dotted}.\n{lc.note}")
-    fig.suptitle(f"{title}\n{note}" if title else note, fontsize=9)
-    fig.tight_layout()
+    text = f"{title}\n{note}" if title else note
+    fig.suptitle(text, fontsize=9)
+    # tight_layout's margins for this figure (10^k tick labels on the left), the title's lines on top
+    fixed_layout(fig, left=0.75, right=0.15, bottom=0.59, top=0.52 + TITLE_LINE_IN * (text.count("\n") + 1),
+                 hspace=0.29, wspace=0.15)
+    freeze_minor_ticks(fig)
     return fig
 
 
@@ -84,12 +95,17 @@ def plot_rainflow(rf, title: str | None = None):
         head = f"{name}{'' if key == name else ' (right main)'}: {mat.total_per_km:.4g} cycles/km"
         if mat.damage_per_km is not None:
             head += f", D = {mat.damage_per_km:.3g} /km (m = {rf.sn_slope:g})"
-        ax.set_title(head, fontsize=9)
+        fixed_title(ax, head, fontsize=9)
         ax.set_xlabel(f"range [{_unit(unit)}]")
         ax.set_ylabel(f"mean [{_unit(unit)}]")
     note = (f"Rainflow (ASTM E1049-85, full record) over {rf.distance_km:.3g} km; half cycles count 1/2"
             + ("" if rf.sn_slope is None else
                f"; D = sum n S^m per km, S-N slope m = {rf.sn_slope:g}, C = 1 in the response's unit (relative)"))
-    fig.suptitle(f"{title}\n{note}" if title else note, fontsize=9)
-    fig.tight_layout()
+    text = f"{title}\n{note}" if title else note
+    fig.suptitle(text, fontsize=9)
+    # tight_layout's margins for this figure (mean tick labels such as -0.025 on the left, the colour bars'
+    # labels on the right), the title's lines on top
+    fixed_layout(fig, left=0.84, right=0.26, bottom=0.59, top=0.50 + TITLE_LINE_IN * (text.count("\n") + 1),
+                 hspace=0.27, wspace=0.22)
+    freeze_minor_ticks(fig)
     return fig

@@ -6,7 +6,8 @@ band-limited record (SPEC section 11, the one ``peak`` and the exceedances are r
 The Welch PSDs (10 001 frequencies for 20 s segments at 1 ms) are drawn through each pixel column's
 smallest and largest value (:func:`minmax_columns`, log-spaced columns), so every peak and notch stays.
 Both figures are laid out with fixed margins (in inches) instead of ``tight_layout``, which would draw
-every tick label once more only to measure it: each figure is drawn once, by ``savefig``.
+every tick label once more only to measure it: each figure is drawn once, by ``savefig``; a log axis's minor
+ticks are drawn as one line each (:mod:`mbs.plots.fastdraw`).
 """
 from __future__ import annotations
 
@@ -17,7 +18,12 @@ from psd_reference.aircraft import KMH
 from psd_reference.linear_model import MAIN_RESPONSES, RESPONSE_UNITS, response_key
 from psd_reference.plots import response_grid
 
+from .fastdraw import fixed_layout, fixed_title, freeze_minor_ticks
+
 LEAD_IN_COLOUR = "#f2e6c9"
+#: the time histories' legend: its top below the figure's top (under a two-line 10 pt title), and the room
+#: it takes with its gap to the axes [in]
+LEGEND_TOP_IN, LEGEND_HEIGHT_IN = 0.58, 0.36
 #: envelope columns of a time-history panel (about the pixel width of the 11 in figure at 100 dpi)
 ENVELOPE_COLUMNS = 1000
 
@@ -58,13 +64,6 @@ def minmax_columns(x, y, columns: int, log: bool = False) -> np.ndarray:
     first = np.r_[True, sorted_col[1:] != sorted_col[:-1]]
     last = np.r_[sorted_col[1:] != sorted_col[:-1], True]
     return np.unique(np.concatenate([order[first], order[last]]))
-
-
-def fixed_layout(fig, left: float, right: float, bottom: float, top: float, hspace: float, wspace: float = 0.2):
-    """Subplot margins given in inches (the figure is then drawn once, by savefig, not measured first)."""
-    w, h = fig.get_size_inches()
-    fig.subplots_adjust(left=left / w, right=1.0 - right / w, bottom=bottom / h, top=1.0 - top / h,
-                        hspace=hspace, wspace=wspace)
 
 
 def _band_records(result, stats, band):
@@ -155,8 +154,10 @@ def plot_time_histories(result, title: str | None = None, stats_start: float | N
         ax.set_ylabel(f"{name} [{RESPONSE_UNITS[name]}]")
         ax.grid(True, alpha=0.3)
     handles, labels = axes[-1].get_legend_handles_labels()
+    # the legend's top just under the two-line title, the axes just under the legend (inches from the top)
+    legend_top = LEGEND_TOP_IN if title else 0.05
     fig.legend(handles, labels, loc="upper right", ncol=len(labels), fontsize=8, frameon=False,
-               bbox_to_anchor=(0.99, 0.935 if title else 0.995))
+               bbox_to_anchor=(0.99, 1.0 - legend_top / fig.get_size_inches()[1]))
     axes[-1].set_xlabel("time [s] (0 = the scenario's start)" if result.t[0] < 0 else "time [s]")
     axes[-1].set_xlim(t[0], t[-1])
     if title:
@@ -166,7 +167,7 @@ def plot_time_histories(result, title: str | None = None, stats_start: float | N
     # the margins tight_layout gave this figure: tick labels and y label on the left (the station axis on
     # the right of the strip), the two-line title and the legend on top
     fixed_layout(fig, left=0.88, right=0.75 if strip and result.station is not None else 0.16, bottom=0.58,
-                 top=1.29 if title else 0.45, hspace=0.12)
+                 top=legend_top + LEGEND_HEIGHT_IN, hspace=0.12)
     return fig
 
 
@@ -200,7 +201,7 @@ def plot_welch(stats, pem=None, title: str | None = None, nonstationary: str | N
             ax.loglog(pem.freq, pem.psd[key], lw=1.3, color="C3", label=f"PEM (rms {pem.rms[key]:.4g})")
         for edge in stats.band:
             ax.axvline(edge, color="0.5", lw=0.6, ls=":")
-        ax.set_title(name)
+        fixed_title(ax, name)
         ax.legend(fontsize=7, loc="lower left")
     if nonstationary is None:
         note = (f"Welch {stats.segment_s:g} s segments, {stats.dof:.1f} dof, window {stats.window[0]:g}-"
@@ -217,6 +218,7 @@ def plot_welch(stats, pem=None, title: str | None = None, nonstationary: str | N
     # the margins tight_layout gave this figure, the top one line of the title (0.2 in) more or less
     fixed_layout(fig, left=0.78, right=0.15, bottom=0.61, top=0.52 + 0.2 * (text.count("\n") + 1), hspace=0.135,
                  wspace=0.18)
+    freeze_minor_ticks(fig)
     return fig
 
 
@@ -268,3 +270,23 @@ def plot_touchdown(result, ac, scenario, loads: dict, title: str, t_max: float |
     ax.grid(True, alpha=0.3)
     fig.suptitle(f"{title}\nvertical model: spin-up and spring-back drag loads not included", fontsize=9)
     return fig
+
+
+def png_jobs(folder, result, stats, pem, crossings, cycles, title: str, nonstationary: str | None = None,
+             events=None, touchdown=None) -> list:
+    """The figure jobs of ``taxisim run`` for :class:`mbs.plots.render.PngRenderer`: timeseries.png,
+    welch.png, crossings.png, rainflow.png and, with ``touchdown=(ac, scenario, loads, laws)``, touchdown.png
+    in ``folder``."""
+    from pathlib import Path
+
+    from .loadspectra import plot_crossings, plot_rainflow
+
+    folder = Path(folder)
+    jobs = [(plot_time_histories, (result, title), {"stats": stats, "events": events}, folder / "timeseries.png"),
+            (plot_welch, (stats, pem, title), {"nonstationary": nonstationary}, folder / "welch.png"),
+            (plot_crossings, (crossings, title), {}, folder / "crossings.png"),
+            (plot_rainflow, (cycles, title), {}, folder / "rainflow.png")]
+    if touchdown is not None:
+        ac, scenario, loads, laws = touchdown
+        jobs.append((plot_touchdown, (result, ac, scenario, loads, title), {"laws": laws}, folder / "touchdown.png"))
+    return jobs
