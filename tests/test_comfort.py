@@ -146,3 +146,35 @@ def test_comfort_errors():
         weighted_rms_from_psd([1.0, 1.0], [1.0, 2.0])
     with pytest.raises(ComfortInputError, match="a: acceleration samples must be finite"):
         weighted_rms(np.array([0.0, np.nan, 1.0]), 1000.0)
+
+
+@pytest.mark.filterwarnings("ignore::scipy.signal.BadCoefficients")  # scipy on a random near-zero numerator
+def test_bilinear_is_scipy_signal_bilinear_bit_for_bit():
+    """psd_reference.comfort.bilinear (no scipy.signal import) equals scipy.signal.bilinear exactly: the Wk
+    sections at several rates (with their prewarping) and random filters of orders 0-4."""
+    import math
+
+    from psd_reference import comfort
+
+    for fs in (250.0, 1000.0, 4096.0):
+        for num, den, fp in comfort._sections():
+            c = 2 * math.pi * fp / math.tan(math.pi * fp / fs)
+            got, ref = comfort.bilinear(num, den, c / 2.0), signal.bilinear(num, den, fs=c / 2.0)
+            assert np.array_equal(got[0], ref[0]) and np.array_equal(got[1], ref[1])
+    rng = np.random.default_rng(3)
+    for _ in range(100):
+        b, a = rng.standard_normal(rng.integers(1, 6)), rng.standard_normal(rng.integers(1, 6))
+        fs = float(rng.uniform(1.0, 1e4))
+        got, ref = comfort.bilinear(b, a, fs), signal.bilinear(b, a, fs=fs)
+        assert np.array_equal(got[0], ref[0]) and np.array_equal(got[1], ref[1])
+
+
+def test_compiled_sosfilt_is_scipy_sosfilt_bit_for_bit():
+    """mbs._iir_kernel.sosfilt (the ride indices' Wk filter) equals scipy.signal.sosfilt exactly: Wk at
+    1 kHz and a 6th-order Butterworth band-pass on white noise; weight_signal with it equals without."""
+    from mbs._iir_kernel import sosfilt
+
+    x = np.random.default_rng(8).standard_normal(20000)
+    for sos in (wk_sos(1000.0), signal.butter(6, [0.01, 0.3], "band", output="sos")):
+        assert np.array_equal(sosfilt(np.ascontiguousarray(sos), x), signal.sosfilt(sos, x))
+    assert np.array_equal(weight_signal(x, 1000.0, sosfilt=sosfilt), weight_signal(x, 1000.0))

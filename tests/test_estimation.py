@@ -129,3 +129,18 @@ def test_welch_density_is_scipy_welch(shape, nperseg):
     np.testing.assert_array_equal(freq, f_ref)
     np.testing.assert_allclose(psd, p_ref, rtol=1e-13, atol=0)
     np.testing.assert_allclose(_window(nperseg), scipy.signal.get_window("hann", nperseg), rtol=0, atol=1e-15)
+
+
+def test_chi2_quantiles_are_scipy_stats_bit_for_bit():
+    """profiles.estimation.chi2_ppf (no scipy.stats import) equals scipy.stats.chi2.ppf exactly, edges too."""
+    import scipy.stats
+
+    from profiles.estimation import chi2_ppf
+
+    rng = np.random.default_rng(5)
+    df = np.r_[rng.uniform(0.05, 400.0, 500), 1.0, 2.0, 20.9, 1e4]
+    q = rng.uniform(0.0, 1.0, df.size)
+    assert np.array_equal(chi2_ppf(q, df), scipy.stats.chi2.ppf(q, df))
+    edges_q = np.array([0.0, 1.0, -0.1, 1.5, 0.025, 0.975])
+    for d in (20.9, 0.0, -1.0):
+        assert np.array_equal(chi2_ppf(edges_q, d), scipy.stats.chi2.ppf(edges_q, d), equal_nan=True)

@@ -249,3 +249,29 @@ def test_edited_laws_in_a_run_say_so_in_one_line(cli, tmp_path):
     code, stdout, _ = cli("run", "--aircraft", soft, "--duration", "12", "--no-plots", "--out", tmp_path / "new")
     lines = [line for line in stdout.splitlines() if "gear laws" in line]
     assert code == 0 and len(lines) == 1 and lines[0].startswith("note: recalibrated the gear laws")
+
+
+def test_the_law_check_is_kept_on_disk_for_the_same_inputs_only(tmp_path, monkeypatch):
+    """statlin.cached_check_file_laws: a second process (the in-process cache cleared) takes the shipped
+    file's check from disk without linearising, with the same resolution; an aircraft edited in memory
+    (a strut value) or a different file is checked afresh (and its stale laws are seen)."""
+    import psd_reference.statlin as sl
+
+    monkeypatch.setenv("TAXISIM_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setattr(sl, "_RESOLVED", {})
+    calls = []
+    real = sl.check_file_laws
+    monkeypatch.setattr(sl, "check_file_laws", lambda *a: calls.append(1) or real(*a))
+    ac = load_aircraft()
+    first = resolve_gear_laws(ac)
+    assert len(calls) == 1 and len(list((tmp_path / "cache" / "gear-law-checks").glob("*.json"))) == 1
+    sl._RESOLVED.clear()
+    again = resolve_gear_laws(load_aircraft())
+    assert len(calls) == 1  # from the disk
+    assert again.as_dict() == first.as_dict() and again.source == "file"
+    sl._RESOLVED.clear()
+    edited = resolve_gear_laws(ac.replace(Kn=0.5 * ac.Kn), keep_file_laws=True)
+    assert len(calls) == 2 and edited.source == "file (kept, stale)"
+    sl._RESOLVED.clear()
+    other = resolve_gear_laws(load_aircraft(_copy(tmp_path, *HALVED)), keep_file_laws=True)
+    assert len(calls) == 3 and other.source == "file (kept, stale)"

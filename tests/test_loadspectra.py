@@ -256,3 +256,16 @@ def test_linear_run_up_crossings_at_1_2_3_sigma_agree_with_rice_from_the_pem(dur
         se = rates.std(axis=0, ddof=1) / math.sqrt(nblocks)
         z = (counted - rice) / se
         assert np.all(np.abs(z) < t_crit), (name, z, t_crit, counted, rice)
+
+
+def test_compiled_rainflow_gives_the_rainflow_packages_cycles_in_its_order():
+    """mbs._rainflow_kernel against the ``rainflow`` package (the reference implementation of ASTM E1049-85
+    5.4.4) on records with plateaus, both ends and the short cases: every cycle, bit for bit, in order."""
+    import rainflow
+
+    rng = np.random.default_rng(11)
+    for n in (2, 3, 4, 7, 60, 5000):
+        x = np.round(np.cumsum(rng.standard_normal(n)) * 3) / 3  # repeated values: plateaus
+        cyc = rainflow_cycles(x)
+        ref = np.array([c[:3] for c in rainflow.extract_cycles(x.tolist())], dtype=float).reshape(-1, 3)
+        assert np.array_equal(np.c_[cyc.range, cyc.mean, cyc.count], ref), n
