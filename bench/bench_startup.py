@@ -9,6 +9,8 @@ baseline measured in the same run: the same reply after importing every library 
 from __future__ import annotations
 
 import argparse
+import os
+import resource
 import subprocess
 import sys
 import time
@@ -26,26 +28,33 @@ CASES = {
 }
 
 
-def _wall(code: str, repeat: int) -> float:
-    best = float("inf")
+def _wall(code: str, repeat: int) -> tuple:
+    """(best wall time, best CPU time) [s] of ``repeat`` processes (CPU: user + system of the child, what a
+    shared machine's load does not inflate)."""
+    best, best_cpu = float("inf"), float("inf")
     for _ in range(repeat):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         subprocess.run([sys.executable, "-c", code], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         best = min(best, time.perf_counter() - t0)
-    return best
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        best_cpu = min(best_cpu, after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    return best, best_cpu
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
-    print(f"{'reply':<36}{'now [s]':>9}{'eager [s]':>11}{'ratio':>8}  target <= {TARGET_S} s")
+    print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; best of {args.repeat}")
+    print(f"{'reply':<36}{'now [s]':>9}{'CPU [s]':>9}{'eager [s]':>11}{'CPU [s]':>9}{'ratio':>8}  target <= "
+          f"{TARGET_S} s (wall; CPU beside it)")
     for name, argv in CASES.items():
         call = f"import sys; from mbs.cli import main; sys.exit(main({argv!r}))"
-        now = _wall(call, args.repeat)
-        eager = _wall(EAGER + call, args.repeat)
-        verdict = "met" if now <= TARGET_S else "NOT met"
-        print(f"{name:<36}{now:9.3f}{eager:11.3f}{now / eager:8.2f}  {verdict}")
+        now, now_cpu = _wall(call, args.repeat)
+        eager, eager_cpu = _wall(EAGER + call, args.repeat)
+        verdict = "met" if now <= TARGET_S else ("NOT met (CPU within)" if now_cpu <= TARGET_S else "NOT met")
+        print(f"{name:<36}{now:9.3f}{now_cpu:9.3f}{eager:11.3f}{eager_cpu:9.3f}{now / eager:8.2f}  {verdict}")
 
 
 if __name__ == "__main__":

@@ -95,11 +95,10 @@ def main(argv=None) -> int:
 
 def _main(argv) -> int:
     with interrupt_wins():
-        from .options import check_options
-
         argv = sys.argv[1:] if argv is None else list(argv)
         parser = build_parser(argv)
-        args = parser.parse_args(argv)
+        args = parser.parse_args(argv)  # --help exits here: `taxisim --help` imports no option module
+        from .options import check_options
     old_show = warnings.showwarning
     warnings.showwarning = _show_warning
     try:
