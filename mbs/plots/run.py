@@ -272,6 +272,17 @@ def plot_touchdown(result, ac, scenario, loads: dict, title: str, t_max: float |
     return fig
 
 
+def time_history_view(result, with_inputs: bool = False):
+    """What :func:`plot_time_histories` reads of a run (t, v, station, the main responses' series, settings,
+    the window; q with ``with_inputs``): a fifth of the run's arrays, to be pickled to the figure process."""
+    from types import SimpleNamespace
+
+    keys = [response_key(k) for k in MAIN_RESPONSES]
+    return SimpleNamespace(t=result.t, v=result.v, station=result.station, settings=result.settings,
+                           stats_start=result.stats_start, stats_end=result.stats_end,
+                           series={k: result.series[k] for k in keys}, q=result.q if with_inputs else None)
+
+
 def png_jobs(folder, result, stats, pem, crossings, cycles, title: str, nonstationary: str | None = None,
              events=None, touchdown=None) -> list:
     """The figure jobs of ``taxisim run`` for :class:`mbs.plots.render.PngRenderer`: timeseries.png,
@@ -282,7 +293,8 @@ def png_jobs(folder, result, stats, pem, crossings, cycles, title: str, nonstati
     from .loadspectra import plot_crossings, plot_rainflow
 
     folder = Path(folder)
-    jobs = [(plot_time_histories, (result, title), {"stats": stats, "events": events}, folder / "timeseries.png"),
+    jobs = [(plot_time_histories, (time_history_view(result, events is not None), title),
+             {"stats": stats, "events": events}, folder / "timeseries.png"),
             (plot_welch, (stats, pem, title), {"nonstationary": nonstationary}, folder / "welch.png"),
             (plot_crossings, (crossings, title), {}, folder / "crossings.png"),
             (plot_rainflow, (cycles, title), {}, folder / "rainflow.png")]
