@@ -96,7 +96,7 @@ def compare(label: str, argv: list, baseline: Path, repeat: int, tmp: Path) -> N
         for tree in (HERE, baseline):
             w = wall(tree, argv, tmp / f"{tree.name}-{label.split()[0]}-{k}")
             best[tree] = min(best[tree], w)
-            print(f"  {label:<28} {('this' if tree == HERE else 'baseline'):<9} {w:7.2f} s   load {load()}")
+            print(f"  {label:<28} {('this' if tree == HERE else 'baseline'):<9} {w:7.2f} s   load {load()}", flush=True)
     now, base = best[HERE], best[baseline]
     verdict = f"target <= {TARGET_S:g} s: {'met' if now <= TARGET_S else 'NOT met'}" if "fast" in label else \
         ("no slower: " + ("yes" if now <= 1.1 * base else "NO"))

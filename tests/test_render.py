@@ -70,3 +70,25 @@ def test_a_renderer_given_nothing_ends_its_child():
     pid = r._pid
     assert r.wait() == []
     assert not _alive(pid)
+
+
+def test_a_run_that_fails_after_sending_its_figures_stops_them_and_leaves_nothing(cli, tmp_path, monkeypatch):
+    """A failure while the tables are written (a full disk at summary.json) ends the figure process before
+    the staging folder is removed (mbs.cli.output.on_abort): exit 1, no process, nothing in --out."""
+    import mbs.cli.run as run_cmd
+
+    killed = []
+    real_kill, real_json = PngRenderer.kill, run_cmd.write_json
+    monkeypatch.setattr(PngRenderer, "kill", lambda self: killed.append(self._pid) or real_kill(self))
+
+    def full_disk(path, *args, **kwargs):
+        if path.name == "summary.json":
+            raise OSError(28, "No space left on device", str(path))
+        return real_json(path, *args, **kwargs)
+
+    monkeypatch.setattr(run_cmd, "write_json", full_disk)
+    out = tmp_path / "out"
+    code, _, err = cli("run", "--engine", "fast", "--duration", 10, "--out", out)
+    assert code == 1 and "No space left on device" in err
+    assert killed and killed[0] is not None and not _alive(killed[0])
+    assert not out.exists() or list(out.iterdir()) == []

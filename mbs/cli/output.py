@@ -179,6 +179,18 @@ class OutputFolder:
         return names
 
 
+#: what must stop writing before a failed command's staging folder is removed (:func:`on_abort`)
+_ABORT: list = []
+
+
+def on_abort(stop):
+    """Register ``stop()`` (no arguments) to be called if the innermost :func:`safe_output` block fails, before
+    its staging folder is removed: a process still writing into it (the figure process of
+    :mod:`mbs.plots.render`) is stopped first, so nothing is left behind. Returns ``stop``."""
+    _ABORT.append(stop)
+    return stop
+
+
 @contextlib.contextmanager
 def safe_output(out_dir, command: str, force: bool = False, flag: str = "--out", keep: tuple = ()):
     """Yield a staging folder for a command's files; they replace the previous result only on success.
@@ -210,15 +222,21 @@ def safe_output(out_dir, command: str, force: bool = False, flag: str = "--out",
     except OSError as exc:
         raise UsageError(f"cannot write {out}: {exc.strerror or exc}") from None
     folder = OutputFolder(out, staging, manifest, foreign, command, keep)
+    mark = len(_ABORT)
     try:
         yield staging
         folder.commit()
     except BaseException:
+        for stop in reversed(_ABORT[mark:]):  # writers into the staging folder end before it is removed
+            with contextlib.suppress(Exception):
+                stop()
         shutil.rmtree(staging, ignore_errors=True)
         for p in reversed(created):  # innermost first: folders this call created, if still empty
             with contextlib.suppress(OSError):
                 p.rmdir()
         raise
+    finally:
+        del _ABORT[mark:]
     shutil.rmtree(staging, ignore_errors=True)
 
 

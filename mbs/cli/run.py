@@ -26,7 +26,7 @@ from .options import (
     add_speed,
     read_profile_arg,
 )
-from .output import BackgroundCSV, safe_output, write_csv, write_json
+from .output import BackgroundCSV, on_abort, safe_output, write_csv, write_json
 
 DEFAULT_DURATION_S = 120.0
 DEFAULT_SEED = 1
@@ -519,6 +519,7 @@ def run_cli(args) -> int:
     with safe_output(args.out, "run", args.force) as tmp:
         if pngs is not None:  # drawn by the child while this process writes the tables
             from ..plots.run import png_jobs
+            on_abort(pngs.kill)  # a failure stops the child before the staging folder goes
             pngs.submit(png_jobs(tmp, result, stats, pem, crossings, cycles, title, nonstationary,
                                  events=exc.event_elevation(result.s) if events else None,
                                  touchdown=(ac, scenario, loads, laws) if touchdown else None))

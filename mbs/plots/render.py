@@ -232,6 +232,12 @@ class PngRenderer:
                 pass
         _kill(pid)
 
+    def kill(self) -> None:
+        """End the child now (SIGKILL, reaped; its own fork dies with it): a failed command's figures."""
+        if self._pid is not None:
+            self._finalizer()
+            self._pid = None
+
     @property
     def forked(self) -> bool:
         """Whether the figures are drawn in a child process."""
