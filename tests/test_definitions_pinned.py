@@ -81,7 +81,7 @@ def test_run_ride_indices_use_the_one_second_window(monkeypatch):
     from mbs.statistics import ride_indices
     from psd_reference import comfort
 
-    monkeypatch.setattr(comfort, "weight_signal", lambda a, fs, method="iir": np.asarray(a, dtype=float))
+    monkeypatch.setattr(comfort, "weight_signal", lambda a, fs, method="iir", sosfilt=None: np.asarray(a, dtype=float))
     fs, amplitude = 400.0, 2.0
     _, aw = burst(fs, amplitude)
     out = ride_indices(aw, fs, slice(None))
