@@ -130,3 +130,17 @@ def pytest_sessionstart(session):
 
     for mode in (fast_engine.NONLINEAR, fast_engine.LINEAR):
         fast_engine.warm_up(lawset=fast_engine.default_lawset(mode))
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _private_cache_dir(tmp_path_factory):
+    """Disk caches (the gear-law check, psd_reference.statlin.law_check_cache_dir) in a folder of this test
+    session, not the user's ~/.cache: a test never sees a result another session left (subprocesses inherit
+    the variable)."""
+    old = os.environ.get("TAXISIM_CACHE_DIR")
+    os.environ["TAXISIM_CACHE_DIR"] = str(tmp_path_factory.mktemp("taxisim-cache"))
+    yield
+    if old is None:
+        os.environ.pop("TAXISIM_CACHE_DIR", None)
+    else:
+        os.environ["TAXISIM_CACHE_DIR"] = old

@@ -23,7 +23,7 @@ from .options import (
     add_seed,
     add_speed,
 )
-from .output import BackgroundCSV, safe_output, write_csv, write_json
+from .output import BackgroundCSV, on_abort, safe_output, write_csv, write_json
 
 
 def register(sub):
@@ -178,6 +178,8 @@ def run_cli(args) -> int:
     from ..studies.run import RunRequest, execute_run, prepare_run
 
     prepared = prepare_run(RunRequest.from_options(args), say=lambda text: print(text, flush=True))
+    from ..plots.render import PngRenderer
+    pngs = None if args.no_plots else PngRenderer()  # a child imports matplotlib while this one solves
     try:
         run = execute_run(prepared, progress=_progress_bar(prepared.label))
     except simulate.SimulationError as err:
@@ -185,6 +187,13 @@ def run_cli(args) -> int:
     req, result, summary, stats, title = prepared.request, run.result, run.summary, run.stats, run.title
     touchdown, events = prepared.touchdown, prepared.events
     with safe_output(args.out, "run", args.force) as tmp:
+        if pngs is not None:  # drawn by the child while this process writes the tables
+            from ..plots.run import png_jobs
+            on_abort(pngs.kill)  # a failure stops the child before the staging folder goes
+            pngs.submit(png_jobs(tmp, result, stats, run.pem, run.crossings, run.cycles, title, run.nonstationary,
+                                 events=run.event_elevation(),
+                                 touchdown=(prepared.aircraft, prepared.scenario, run.loads, prepared.laws)
+                                 if touchdown else None))
         # the long table is formatted in a thread (compiled, GIL released) while the plots are drawn
         timeseries = BackgroundCSV(tmp / "timeseries.csv", run.timeseries_table(),
                                    header_comment=run.timeseries_comment()[1])
@@ -195,24 +204,12 @@ def run_cli(args) -> int:
         write_csv(tmp / "welch.csv", welch, header_comment=comment)
         write_json(tmp / "summary.json", summary)
         _write_spectra(tmp, run.crossings, run.cycles, title)
-        if not args.no_plots:
-            from ..plots.run import plot_time_histories, plot_welch
-            fig = plot_time_histories(result, title, stats=stats, events=run.event_elevation())
-            fig.savefig(tmp / "timeseries.png", dpi=100)
-            fig = plot_welch(stats, run.pem, title, nonstationary=run.nonstationary)
-            fig.savefig(tmp / "welch.png", dpi=100)
-            from ..plots.loadspectra import plot_crossings, plot_rainflow
-            plot_crossings(run.crossings, title).savefig(tmp / "crossings.png", dpi=100)
-            plot_rainflow(run.cycles, title).savefig(tmp / "rainflow.png", dpi=100)
         if touchdown:
             series, comment = run.touchdown_table()
             write_csv(tmp / "touchdown.csv", series, header_comment=comment)
-            if not args.no_plots:
-                from ..plots.run import plot_touchdown
-                fig = plot_touchdown(result, prepared.aircraft, prepared.scenario, run.loads, title,
-                                     laws=prepared.laws)
-                fig.savefig(tmp / "touchdown.png", dpi=100)
         timeseries.wait()
+        if pngs is not None:
+            pngs.wait()
     if events:
         print(f"events ({len(events)}), added to the wheel inputs after all preprocessing of the profile"
               + (" (the replay's detrend and high-pass never touch them)" if req.profile else "") + ": "
