@@ -4,7 +4,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from profiles.synthesis import DEFAULT_BAND
+from profiles.preprocess import DEFAULT_HIGHPASS_M
 from psd_reference.aircraft import GEAR_NAMES
 from psd_reference.linear_model import MAIN_RESPONSES, RESPONSE_UNITS
 from psd_reference.pem import REFERENCE_SPEED_KMH
@@ -59,7 +59,7 @@ def register(sub):
     add_profile_reading(p)
     p.add_argument("--highpass", type=float, default=None, metavar="WAVELENGTH",
                    help="high-pass cutoff wavelength [m] for a replayed profile after detrending "
-                        f"(default {1.0 / DEFAULT_BAND[0]:g}; 0: none)")
+                        f"(default {DEFAULT_HIGHPASS_M:g}; 0: none)")
     p.add_argument("--event", action="append", default=[], metavar="SPEC",
                    help="a discrete event added to the wheel inputs after any preprocessing of the profile "
                         "(repeatable): 1-cosine:height=H,length=L,at=X0, double-1-cosine:height=H,length=L,gap=G,"

@@ -28,6 +28,7 @@ from pathlib import Path
 
 from profiles import errors as checks
 from profiles.errors import InputError
+from profiles.preprocess import DEFAULT_HIGHPASS_M
 from profiles.psd_models import DEFAULT_PRESET, get_preset
 from profiles.synthesis import DEFAULT_BAND
 from psd_reference.aircraft import DEFAULT_AIRCRAFT, GEAR_NAMES, KMH, G, static_loads, static_strut_loads
@@ -414,7 +415,7 @@ def prepare_run(request: RunRequest, say=None) -> PreparedRun:
     prof = None
     if req.profile:
         if req.highpass is None:
-            req = replace(req, highpass=1.0 / DEFAULT_BAND[0])
+            req = replace(req, highpass=DEFAULT_HIGHPASS_M)
         prof = _read_profile(req, say)
     if req.touchdown and not req.profile and req.pavement is None:
         req = replace(req, pavement=FLAT)  # SPEC section 17: a touchdown's default runway is flat
