@@ -30,7 +30,7 @@ def register(sub):
     from ..spectra import DEFAULT_SEGMENT_S
 
     p = sub.add_parser("run", help=command_help("run"),
-                       description="Simulate the B737-800 multibody model (SPEC sections 1-5, 9, 11) on a "
+                       description="Simulate the aircraft multibody model (default B737-800; SPEC sections 1-5, 9, 11) on a "
                                    "synthesised or measured runway profile and write time series, Welch "
                                    "PSDs over the PEM reference, and a summary.")
     p.add_argument("--scenario", default="taxi",

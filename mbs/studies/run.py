@@ -655,7 +655,8 @@ def spectra_summary(crossings, at_sigma, cycles) -> dict:
 def analysed_text(scenario, req: RunRequest, speed_range_kmh, ac) -> tuple:
     """(speeds, sentence): the speeds of the analysed window in time order, and what was analysed and why.
 
-    A takeoff is analysed from rest to 2500 m, a landing from 220 km/h to 1 m/s (SPEC section 9;
+    A takeoff is analysed from rest to the end of the aircraft file's roll, a landing from its touchdown
+    speed to 1 m/s (SPEC section 9; B737-800: to 2500 m, from 220 km/h;
     :data:`mbs.scenarios.LANDING_END_SPEED`: a time-domain landing cannot run to rest), or their first
     ``--duration`` seconds; a taxi at its speed; a speed file over its range.
     """
