@@ -1,16 +1,21 @@
-"""``taxisim validate`` wall time (issue 24 target: ``validate --quick`` <= 60 s on 2 cores; the full
+"""``taxisim validate`` wall and CPU time (issue 24 target: ``validate --quick`` <= 60 s on 2 cores; the full
 validation printed with its time).
 
 Times whole processes of this checkout and of a baseline checkout (default /work/main, its own
-PYTHONPATH) in the same session, alternating, each into a fresh folder, with the load average beside
-every figure; prints the ratio.
+PYTHONPATH) in the same session, alternating (``--repeat`` rounds), each into a fresh folder, with the
+load average beside every figure; prints wall and CPU time (user + system of the command and its worker
+processes: on a machine shared with other jobs the wall time grows with the load, the CPU time much less)
+and the ratios this / baseline of both. ``--baseline none`` times this checkout alone (the full
+validation of a baseline checkout takes tens of minutes).
 
-    python bench/bench_validate.py [--full] [--engine exudyn|fast] [--baseline /work/main]
+    python bench/bench_validate.py [--full] [--engine fast+exudyn|exudyn|fast] [--workers W]
+                                   [--baseline /work/main|none] [--repeat N]
 """
 from __future__ import annotations
 
 import argparse
 import os
+import resource
 import subprocess
 import sys
 import tempfile
@@ -25,30 +30,60 @@ def load() -> str:
     return " ".join(f"{x:.1f}" for x in os.getloadavg())
 
 
-def wall(tree: Path, argv: list, out: Path) -> float:
+def children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def timed(tree: Path, argv: list, out: Path) -> tuple:
+    """(wall [s], CPU [s]) of one ``taxisim`` process of ``tree`` (its workers included)."""
     env = {**os.environ, "PYTHONPATH": str(tree)}
+    c0 = children_cpu()
     t0 = time.perf_counter()
     subprocess.run([sys.executable, "-c", "import sys; from mbs.cli import main; sys.exit(main(sys.argv[1:]))",
-                    *argv, "--out", str(out)], env=env, check=True, stdout=subprocess.DEVNULL, cwd=tree)
-    return time.perf_counter() - t0
+                    *argv, "--out", str(out)], env=env, check=True, stdout=subprocess.DEVNULL,
+                   stderr=subprocess.DEVNULL, cwd=tree)
+    return time.perf_counter() - t0, children_cpu() - c0
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--full", action="store_true", help="the full validation instead of --quick")
-    ap.add_argument("--engine", default=None)
-    ap.add_argument("--baseline", type=Path, default=Path("/work/main"))
+    ap.add_argument("--engine", default=None, help="this checkout's --engine (default: its default)")
+    ap.add_argument("--workers", type=int, default=None)
+    ap.add_argument("--baseline", default="/work/main", help="baseline checkout, or none")
+    ap.add_argument("--repeat", type=int, default=1, help="alternating rounds (default 1)")
     args = ap.parse_args()
-    argv = ["validate"] + ([] if args.full else ["--quick"]) + (["--engine", args.engine] if args.engine else [])
-    label = " ".join(argv)
+    common = ["validate"] + ([] if args.full else ["--quick"])
+    common += ["--workers", str(args.workers)] if args.workers else []
+    trees = {"this": (HERE, common + (["--engine", args.engine] if args.engine else []))}
+    if args.baseline != "none":
+        trees["baseline"] = (Path(args.baseline).resolve(), common)  # its own default engine
+    for name, (tree, _) in trees.items():
+        rev = subprocess.run(["git", "-C", str(tree), "log", "-1", "--format=%h %s"], check=False,
+                             capture_output=True, text=True)
+        print(f"{name}: {tree} at {rev.stdout.strip()[:72]}")
+    print(f"{os.cpu_count()} cores; load at start {load()}")
+    times = {k: [] for k in trees}
     with tempfile.TemporaryDirectory() as d:
-        times = {}
-        for tree in (HERE, args.baseline):
-            times[tree] = wall(tree, argv, Path(d) / tree.name)
-            print(f"  {label:<30} {'this' if tree == HERE else 'baseline':<9} {times[tree]:7.1f} s   load {load()}")
-    now, base = times[HERE], times[args.baseline]
-    verdict = "" if args.full else f"   target <= {TARGET_QUICK_S:g} s: {'met' if now <= TARGET_QUICK_S else 'NOT met'}"
-    print(f"{label}: this {now:.1f} s, baseline {base:.1f} s, ratio {now / base:.2f}{verdict}")
+        for i in range(args.repeat):
+            for name, (tree, argv) in trees.items():
+                wall, cpu = timed(tree, argv, Path(d) / f"{name}{i}")
+                times[name].append((wall, cpu))
+                print(f"  {' '.join(argv):<34} {name:<9} wall {wall:7.1f} s  CPU {cpu:7.1f} s   load {load()}",
+                      flush=True)
+    best = {k: (min(w for w, _ in v), min(c for _, c in v)) for k, v in times.items()}
+    label = " ".join(common)
+    now = best["this"]
+    line = f"{label}: this wall {now[0]:.1f} s, CPU {now[1]:.1f} s"
+    if "baseline" in best:
+        base = best["baseline"]
+        line += (f"; baseline wall {base[0]:.1f} s, CPU {base[1]:.1f} s; ratio wall {now[0] / base[0]:.2f}, "
+                 f"CPU {now[1] / base[1]:.2f}")
+    if not args.full:
+        line += f"   target <= {TARGET_QUICK_S:g} s wall: {'met' if now[0] <= TARGET_QUICK_S else 'NOT met'}"
+        line += f" (CPU / 2 cores {now[1] / 2:.1f} s)"
+    print(line + f"   (best of {args.repeat}; load at end {load()})")
 
 
 if __name__ == "__main__":

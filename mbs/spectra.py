@@ -9,6 +9,7 @@ interval of a PSD estimate) and 8.2.1 (variance of a mean-square estimate, ``Var
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 import scipy  # submodules load on first use (scipy's lazy loading): the CLI starts without them
@@ -62,25 +63,40 @@ def window_kernel(nperseg: int, fs: float, offsets) -> np.ndarray:
     return np.abs(W) ** 2 / (fs * np.sum(w**2))
 
 
+@lru_cache(maxsize=8)
+def _smoothing_weights(nperseg: int, fs: float, df: float, m: int) -> np.ndarray:
+    """The window kernel on offsets ``df * (-m..m)`` as quadrature weights summing to one (read-only; the
+    same for every reference a study smooths, so computed once per process)."""
+    K = window_kernel(nperseg, fs, df * np.arange(-m, m + 1)) * df
+    K /= K.sum()  # the truncated kernel still integrates to one
+    K.setflags(write=False)
+    return K
+
+
 def smooth_reference(freq_ref, psd_ref, welch: WelchEstimate, reach_bins: int = 12) -> np.ndarray:
     """The PEM reference as the Welch estimator sees it: PSD convolved with the window kernel.
 
-    ``freq_ref`` (uniform) and the 1-D ``psd_ref`` must extend ``reach_bins`` Welch bins beyond the
-    frequencies compared (outside the grid the reference is taken as 0). Returns values at ``welch.freq``.
+    ``freq_ref`` (uniform) and ``psd_ref`` (..., nref) must extend ``reach_bins`` Welch bins beyond the
+    frequencies compared (outside the grid the reference is taken as 0). Returns values at ``welch.freq``,
+    shape (..., nfreq).
     """
     freq_ref = np.asarray(freq_ref, dtype=float)
     psd_ref = np.asarray(psd_ref, dtype=float)
     df = freq_ref[1] - freq_ref[0]
     bin_hz = 1.0 / welch.segment_s
     m = int(np.ceil(reach_bins * bin_hz / df))
-    offsets = df * np.arange(-m, m + 1)
     nperseg = int(round(welch.segment_s * welch.fs))
-    K = window_kernel(nperseg, welch.fs, offsets) * df
-    K /= K.sum()  # the truncated kernel still integrates to one
-    grid = welch.freq[:, None] - offsets[None, :]
+    K = _smoothing_weights(nperseg, float(welch.fs), float(df), m)
+    offsets = df * np.arange(-m, m + 1)
+    out = np.zeros(psd_ref.shape[:-1] + welch.freq.shape)
+    # bins whose whole kernel lies above the reference grid see only zeros: skip them
+    rows = np.flatnonzero(welch.freq - offsets[-1] <= freq_ref[-1])
+    grid = np.abs(welch.freq[rows, None] - offsets[None, :]).ravel()
     # the one-sided PSD seen by a two-sided kernel: negative frequencies mirror positive ones
-    g = np.interp(np.abs(grid).ravel(), freq_ref, psd_ref, left=0.0, right=0.0).reshape(grid.shape)
-    return g @ K
+    for idx in np.ndindex(psd_ref.shape[:-1]):
+        g = np.interp(grid, freq_ref, psd_ref[idx], left=0.0, right=0.0).reshape(rows.size, K.size)
+        out[idx + (rows,)] = g @ K
+    return out
 
 
 def fraction_in_band(welch: WelchEstimate, reference, band) -> float:

@@ -122,6 +122,30 @@ def test_kernel_integrates_to_one_and_smoothing_keeps_flat_spectra():
     assert sm.max() < 0.7 and np.trapezoid(sm, est.freq) == pytest.approx(np.trapezoid(peak, fref), rel=2e-2)
 
 
+def test_smoothing_is_the_direct_convolution_for_every_reference_at_once():
+    """smooth_reference against the convolution sum written out (the kernel on the reference grid's offsets,
+    normalised to one; the reference mirrored at 0 and zero beyond its grid), for a stack of references,
+    including the Welch bins above the reference grid (zero there)."""
+    fs, nper, df, reach = 200.0, 400, 0.05, 12
+    rng = np.random.default_rng(3)
+    est = welch_bands(rng.standard_normal(4000), fs, segment_s=nper / fs)
+    fref = np.arange(0.0, 30.0 + df / 2, df)
+    refs = np.stack([np.exp(-fref / 7.0), 1.0 / (1.0 + (fref - 12.0) ** 2)])
+    m = int(np.ceil(reach * (fs / nper) / df))
+    off = df * np.arange(-m, m + 1)
+    K = window_kernel(nper, fs, off)
+    K = K / K.sum()
+    direct = np.zeros((2, est.freq.size))
+    for j, f in enumerate(est.freq):
+        nu = np.abs(f - off)
+        for i in range(2):
+            direct[i, j] = np.sum(K * np.where(nu <= fref[-1], np.interp(nu, fref, refs[i]), 0.0))
+    got = smooth_reference(fref, refs, est)
+    np.testing.assert_allclose(got, direct, rtol=1e-12, atol=1e-15)
+    assert np.all(got[:, est.freq > 30.0 + m * df] == 0.0) and np.any(got[:, est.freq > 30.0] > 0)
+    np.testing.assert_array_equal(smooth_reference(fref, refs[1], est), got[1])
+
+
 def test_variance_check_interval_has_its_coverage():
     """AR(1) records of length T: the ratio falls in its 95 % interval about 95 % of the time."""
     rng = np.random.default_rng(99)

@@ -4,6 +4,7 @@ Statistical checks (issue 16) at a family-wise confidence of 99.9 % over all of 
 share seed 1 (Bonferroni over N_CHECKS): per linear condition and response, the variance ratio and five
 octave-band variances; per nonlinear response, the rms ratio.
 """
+import dataclasses
 import json
 import math
 
@@ -236,16 +237,26 @@ def test_statements():
 
 def test_cli_validate_writes_report(tmp_path, monkeypatch, capsys):
     tiny = validation.Plan(linear=(("asphalt-china", 100.0, "isotropic"),), nonlinear=((1.0, 100.0),),
-                           linear_duration_s=40.0, nonlinear_duration_s=40.0, seeds=(3,))
+                           linear_duration_s=40.0, nonlinear_duration_s=40.0, seeds=(3,), agreement_duration_s=20.0)
     monkeypatch.setattr(validation, "QUICK_PLAN", tiny)  # the CLI imports its plan when it runs
     out = tmp_path / "val"
     assert main(["validate", "--quick", "--workers", "1", "--out", str(out)]) == 0
+    console = capsys.readouterr().out
     s = json.loads((out / "summary.json").read_text())
+    assert s["engine"] == validation.CHECKED
     cond = s["linear"]["asphalt-china/100kmh/isotropic"]
     assert set(MAIN_RESPONSES) <= set(cond) and "fraction_in_band" in cond["CGA"] and "variance_ratio" in cond["CGA"]
+    assert cond["engine"] == "fast" and cond["confidence"] == 0.95
     assert s["nonlinear"][0]["roughness_scale"] == 1.0 and set(s["nonlinear"][0]["rms_ratio"]) == set(MAIN_RESPONSES)
+    # each condition's seed-3 record's first 20 s on Exudyn too
+    assert list(s["agreement"]) == ["asphalt-china/100kmh/isotropic", "asphalt-china/100kmh/x1"]
+    assert all(a["passed"] and a["seed"] == 3 and a["record_s"] == pytest.approx(20.0) for a in s["agreement"].values())
     report = (out / "report.md").read_text()
     assert "## Linear check" in report and "rms_ratio.png" in report
+    # what was checked and what only the full validation checks: in the report, the summary and on the console
+    assert "## What this validation checks" in report and "## Engine agreement" in report
+    assert s["scope"]["only_full"] and all(line in report and line in console for line in s["scope"]["only_full"])
+    assert all(line in report and line in console for line in s["scope"]["checks"])
     # the figure decodes to the size the CLI saves (the figure's inches at dpi 100) and is not blank: its
     # pixels vary (a white or single-colour image has variance 0; the bars and text give > 1e-3)
     import matplotlib.image as mpimg
@@ -341,3 +352,134 @@ def test_mean_stroke_statements_only_beyond_the_limit():
     res, _ = _fake_nonlinear(sim_factor={"n": 1.0, "r": 1.2, "l": 1.2})
     out = validation.statements({}, [res])
     assert any(s.startswith("mean strut stroke at roughness x1, 100 km/h") for s in out)
+
+
+def test_the_cli_default_engine_is_the_checked_plan():
+    from mbs.cli import build_parser
+    args = build_parser().parse_args(["validate"])
+    assert args.engine == validation.CHECKED and validation.QUICK_PLAN.engine == validation.CHECKED
+    with pytest.raises(validation.InputError, match="unknown validation engine 'exudin'"):
+        validation.Plan(linear=(), nonlinear=(), linear_duration_s=40.0, nonlinear_duration_s=40.0, seeds=(1,),
+                        engine="exudin")
+
+
+def test_plan_jobs_check_every_condition_on_exudyn_longest_first():
+    plan = validation.FULL_PLAN
+    jobs = validation.plan_jobs(plan)
+    # one task per condition, fast records, each checked on Exudyn over 70 s; 200 km/h (half the step) first
+    assert sorted(args[:3] for kind, args in jobs if kind == "linear") == sorted(plan.linear)
+    assert sorted(args[:2] for kind, args in jobs if kind == "nonlinear") == sorted(plan.nonlinear)
+    assert len(jobs) == len(plan.linear) + len(plan.nonlinear)
+    assert all(args[-2:] == ("fast", 70.0) for _, args in jobs)
+    speeds = [args[1] for _, args in jobs]
+    assert speeds == sorted(speeds, reverse=True)
+    ex = validation.plan_jobs(dataclasses.replace(plan, engine="exudyn"))
+    assert all(args[-2:] == ("exudyn", None) for _, args in ex)
+    fast = validation.plan_jobs(dataclasses.replace(plan, engine="fast"))
+    assert all(args[-2:] == ("fast", None) for _, args in fast)
+
+
+def test_relative_rms_of_the_engine_agreement():
+    t = np.linspace(0.0, 1.0, 1001)
+    a = np.sin(2 * np.pi * 3 * t)
+    # rms of the difference over the reference's rms: 1e-3 * sin has rms 1e-3 of sin's
+    assert validation._rel_rms(a, a * (1 + 1e-3)) == pytest.approx(1e-3, rel=1e-9)
+    # a series that is zero by symmetry: rounding noise agrees, a real signal does not
+    noise = 1e-19 * np.cos(7 * t)
+    assert validation._rel_rms(noise, -noise) < 1e-9
+    assert validation._rel_rms(np.zeros_like(t), 1e-9 * a) > validation.AGREEMENT_RTOL
+
+
+def _x4_record():
+    """The 130 s fast record at roughness x4, 100 km/h, seed 1 (the roughest quick condition: the nose tyre
+    reaches zero force there) with its inputs."""
+    from mbs import simulate
+    ac = validation.load_aircraft(validation.DEFAULT_AIRCRAFT, "taxi")
+    model = validation.ScaledPSD(validation.get_preset("asphalt-china"), 4.0)
+    sc, exc = validation._excitation(ac, model, 100.0 * validation.KMH, 130.0, 1, "isotropic")
+    return ac, sc, exc, simulate.run(ac, sc, exc, mode="nonlinear", engine="fast")
+
+
+def test_engine_agreement_on_a_record_and_its_failures(monkeypatch):
+    """Exudyn against the fast engine over the first 20 s of a fast record's input: within SPEC section 12's
+    0.1 % with identical event counts, the fast run the record's start bit for bit; a fast engine whose PSA
+    is 0.2 % off (twice the tolerance) is reported as a failure with its statement, and so is a record that
+    is not the fast engine's run on that input (the record of seed 2 passed with seed 1's input)."""
+    from mbs import simulate
+    ac, sc, exc, record = _x4_record()
+    res = validation.engine_agreement(ac, sc, exc, record, "nonlinear", 20.0, "x4")
+    print(res["worst_series"], res["worst_rel_rms"], res["zero_force_events"])
+    assert res["passed"] and res["record_prefix_identical"] and res["worst_rel_rms"] < validation.AGREEMENT_RTOL
+    assert res["record_s"] == pytest.approx(20.0) and res["zero_force_events"]["exudyn"] == \
+        res["zero_force_events"]["fast"] > 0
+    assert validation.agreement_statements({"x4": res})[0].startswith("Exudyn (the model of record) and the fast")
+
+    real = simulate.run
+
+    def off_fast(ac, sc, exc, mode, engine):
+        res = real(ac, sc, exc, mode=mode, engine=engine)
+        if engine == "fast":  # a fast engine whose pilot-station acceleration is 0.2 % too large
+            res = dataclasses.replace(res, series={**res.series, "PSA": 1.002 * res.series["PSA"]})
+        return res
+
+    monkeypatch.setattr(simulate, "run", off_fast)
+    light = simulate.run(ac, sc, exc, mode="nonlinear", engine="fast")
+    bad = validation.engine_agreement(ac, sc, exc, light, "nonlinear", 20.0, "x4")
+    assert bad["record_prefix_identical"] and not bad["passed"] and bad["worst_series"] == "PSA"
+    assert bad["worst_rel_rms"] == pytest.approx(2e-3, rel=0.02)  # 0.2 % of the series, give or take the 3e-5 agreement
+    assert validation.agreement_statements({"x4": bad})[0].startswith("engine agreement x4: ")
+    monkeypatch.setattr(simulate, "run", real)
+    other = simulate.run(ac, sc, validation._excitation(ac, validation.ScaledPSD(
+        validation.get_preset("asphalt-china"), 4.0), 100.0 * validation.KMH, 130.0, 2, "isotropic")[1],
+        mode="nonlinear", engine="fast")
+    wrong = validation.engine_agreement(ac, sc, exc, other, "nonlinear", 20.0, "x4")
+    assert not wrong["record_prefix_identical"] and not wrong["passed"]
+    assert "not the start of the statistical record" in validation.agreement_statements({"x4": wrong})[0]
+
+
+def test_conditions_carry_the_agreement_of_their_first_record(monkeypatch):
+    """nonlinear_condition with agreement_s checks its first seed's record (the run the statistics use) and
+    only that one."""
+    runs = _capture(monkeypatch)
+    seen = []
+
+    def spy(ac, sc, exc, record, mode, duration, key):
+        seen.append((record, duration, key))
+        return {"condition": key, "stub": True}
+
+    monkeypatch.setattr(validation, "engine_agreement", spy)
+    res = validation.nonlinear_condition(1.0, 100.0, 40.0, (5, 6), engine="fast", agreement_s=20.0)
+    assert len(runs) == 2 and len(seen) == 1 and seen[0][0] is runs[0] and seen[0][1:] == (20.0, "asphalt-china/100kmh/x1")
+    assert res["agreement"] == {"condition": "asphalt-china/100kmh/x1", "stub": True, "seed": 5}
+    assert "agreement" not in validation.nonlinear_condition(1.0, 100.0, 40.0, (5,), engine="fast")
+
+
+def _fake_linear(record_s=120.0, dof=22.5, segments=11):
+    return {"welch_dof": dof, "welch_segments": segments, "record_s": record_s,
+            "responses": {k: {"variance_dof": 40.0 + i} for i, k in enumerate(MAIN_RESPONSES)}}
+
+
+def test_scope_states_levels_tolerances_and_what_only_the_full_plan_checks():
+    quick, full = validation.QUICK_PLAN, validation.FULL_PLAN
+    res = {"linear": {"a": _fake_linear()}, "nonlinear": [{}], "agreement": {"a": {}, "b": {}}}
+    sc = validation.scope(quick, res)
+    text = " ".join(sc["checks"])
+    # the per-bin chi-square band of 22.5 degrees of freedom at 95 %, from scipy's quantiles
+    lo, hi = 22.5 / stats.chi2.ppf(0.975, 22.5), 22.5 / stats.chi2.ppf(0.025, 22.5)
+    assert f"{lo:.2f}-{hi:.2f} x the estimate" in text and "95 % chi-square band" in text
+    assert "95 % interval for the record length" in text and "40-43 here" in text
+    assert "over its first 20 s (the 10 s lead-in included)" in text and "no confidence level" in text
+    only = " ".join(sc["only_full"])
+    more_lin = [c for c in full.linear if c not in quick.linear]
+    more_nl = [c for c in full.nonlinear if c not in quick.nonlinear]
+    assert len(more_lin) == 16 and len(more_nl) == 10
+    assert f"{len(more_lin)} more linear conditions" in only and f"{len(more_nl)} more nonlinear" in only
+    assert all(validation.condition_key(*c) in only for c in more_lin)
+    assert all(validation.nonlinear_key(s, v) in only for s, v in more_nl)
+    assert "seeds 1, 2 of 310 s" in only and "engine agreement over 70 s" in only
+    # two seeds of 300 s analysed: 29 segments each (welch_dof), the band from scipy's quantiles
+    from profiles.estimation import welch_dof
+    dof2 = 2 * welch_dof(20000, 29, 10000)
+    assert f"{dof2 / stats.chi2.ppf(0.975, dof2):.2f}-{dof2 / stats.chi2.ppf(0.025, dof2):.2f} x" in only
+    assert validation.scope(full, res)["only_full"] == []
+    assert "not run" in " ".join(validation.scope(dataclasses.replace(quick, engine="fast"), res)["checks"])

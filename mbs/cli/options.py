@@ -96,11 +96,12 @@ def add_workers(p, default: int) -> None:
     _register(p, check)
 
 
-def add_engine(p, default: str, extra: tuple = ()) -> None:
-    """``--engine``: the time-domain engine (SPEC section 12), ``extra`` engines where a command has more."""
+def add_engine(p, default: str, extra: tuple = (), help_text: str | None = None) -> None:
+    """``--engine``: the time-domain engine (SPEC section 12), ``extra`` engines where a command has more
+    (``help_text``: the command's own help for them)."""
     p.add_argument("--engine", default=default,
-                   help=f"time-domain engine: exudyn (the multibody model of record) or fast (compiled, the same "
-                        f"equations, ~100x faster){''.join(', ' + e for e in extra)} (default {default})")
+                   help=help_text or f"time-domain engine: exudyn (the multibody model of record) or fast (compiled, "
+                        f"the same equations, ~100x faster){''.join(', ' + e for e in extra)} (default {default})")
 
     def check(a):
         from ..simulate import ENGINES  # when checked, not when declared: the parser starts without it
