@@ -5,8 +5,10 @@ Times whole processes of this checkout and of a baseline checkout (default /work
 PYTHONPATH) in the same session, alternating (``--repeat`` rounds), each into a fresh folder, with the
 load average beside every figure; prints wall and CPU time (user + system of the command and its worker
 processes: on a machine shared with other jobs the wall time grows with the load, the CPU time much less)
-and the ratios this / baseline of both. ``--baseline none`` times this checkout alone (the full
-validation of a baseline checkout takes tens of minutes).
+and the ratios this / baseline of both, and how far the two checkouts' results differ (summary.json:
+variance ratios, fractions of bins in band, rms ratios, mean strokes; a baseline that ran its records on
+Exudyn and this checkout on the fast engine should differ by the engines' 1e-5). ``--baseline none`` times
+this checkout alone (the full validation of a baseline checkout takes tens of minutes).
 
     python bench/bench_validate.py [--full] [--engine fast+exudyn|exudyn|fast] [--workers W]
                                    [--baseline /work/main|none] [--repeat N]
@@ -14,6 +16,7 @@ validation of a baseline checkout takes tens of minutes).
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import resource
 import subprocess
@@ -46,6 +49,22 @@ def timed(tree: Path, argv: list, out: Path) -> tuple:
     return time.perf_counter() - t0, children_cpu() - c0
 
 
+def largest_differences(a: Path, b: Path) -> dict:
+    """Largest |this - baseline| of the figures both summary.json files hold, per kind of figure."""
+    sa, sb = (json.loads((d / "summary.json").read_text()) for d in (a, b))
+    out = {"variance_ratio": 0.0, "fraction_in_band": 0.0, "rms_ratio": 0.0, "mean_stroke_m": 0.0}
+    for key, cond in sa["linear"].items():
+        for k, r in cond.items():
+            if isinstance(r, dict) and key in sb["linear"]:
+                for f in ("variance_ratio", "fraction_in_band"):
+                    out[f] = max(out[f], abs(r[f] - sb["linear"][key][k][f]))
+    for ra, rb in zip(sa["nonlinear"], sb["nonlinear"]):
+        out["rms_ratio"] = max(out["rms_ratio"], *(abs(ra["rms_ratio"][k] - rb["rms_ratio"][k]) for k in ra["rms_ratio"]))
+        ma, mb = ra["mean_stroke_m"]["simulated"], rb["mean_stroke_m"]["simulated"]
+        out["mean_stroke_m"] = max(out["mean_stroke_m"], *(abs(ma[g] - mb[g]) for g in ma))
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--full", action="store_true", help="the full validation instead of --quick")
@@ -62,7 +81,7 @@ def main() -> None:
     for name, (tree, _) in trees.items():
         rev = subprocess.run(["git", "-C", str(tree), "log", "-1", "--format=%h %s"], check=False,
                              capture_output=True, text=True)
-        print(f"{name}: {tree} at {rev.stdout.strip()[:72]}")
+        print(f"{name}: {tree} at {rev.stdout.strip()[:72] or '(not a git checkout)'}")
     print(f"{os.cpu_count()} cores; load at start {load()}")
     times = {k: [] for k in trees}
     with tempfile.TemporaryDirectory() as d:
@@ -72,6 +91,10 @@ def main() -> None:
                 times[name].append((wall, cpu))
                 print(f"  {' '.join(argv):<34} {name:<9} wall {wall:7.1f} s  CPU {cpu:7.1f} s   load {load()}",
                       flush=True)
+        if "baseline" in trees:
+            diff = largest_differences(Path(d) / "this0", Path(d) / "baseline0")
+            print("largest |this - baseline| of the results: "
+                  + ", ".join(f"{k} {v:.2g}" for k, v in diff.items()))
     best = {k: (min(w for w, _ in v), min(c for _, c in v)) for k, v in times.items()}
     label = " ".join(common)
     now = best["this"]

@@ -424,7 +424,7 @@ def test_engine_agreement_on_a_record_and_its_failures(monkeypatch):
 
     monkeypatch.setattr(simulate, "run", off_fast)
     light = simulate.run(ac, sc, exc, mode="nonlinear", engine="fast")
-    bad = validation.engine_agreement(ac, sc, exc, light, "nonlinear", 20.0, "x4")
+    bad = validation.engine_agreement(ac, sc, exc, light, "nonlinear", 12.0, "x4")  # shorter: it only has to fail
     assert bad["record_prefix_identical"] and not bad["passed"] and bad["worst_series"] == "PSA"
     assert bad["worst_rel_rms"] == pytest.approx(2e-3, rel=0.02)  # 0.2 % of the series, give or take the 3e-5 agreement
     assert validation.agreement_statements({"x4": bad})[0].startswith("engine agreement x4: ")
@@ -432,7 +432,7 @@ def test_engine_agreement_on_a_record_and_its_failures(monkeypatch):
     other = simulate.run(ac, sc, validation._excitation(ac, validation.ScaledPSD(
         validation.get_preset("asphalt-china"), 4.0), 100.0 * validation.KMH, 130.0, 2, "isotropic")[1],
         mode="nonlinear", engine="fast")
-    wrong = validation.engine_agreement(ac, sc, exc, other, "nonlinear", 20.0, "x4")
+    wrong = validation.engine_agreement(ac, sc, exc, other, "nonlinear", 12.0, "x4")
     assert not wrong["record_prefix_identical"] and not wrong["passed"]
     assert "not the start of the statistical record" in validation.agreement_statements({"x4": wrong})[0]
 

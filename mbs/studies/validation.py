@@ -1,12 +1,12 @@
-"""Validation harness: the Exudyn time-domain model against the PEM reference (SPEC sections 7, 8, 11).
+"""Validation harness: the time-domain model against the PEM reference (SPEC sections 7, 8, 11, 12).
 
-Two checks:
+Two statistical checks:
 
-- linear: Exudyn in linear mode on a synthesised profile against the PEM of the same condition, with the
+- linear: the model in linear mode on a synthesised profile against the PEM of the same condition, with the
   input restricted to the synthesis band. Per response, the fraction of Welch bins in 0.2-20 Hz whose
   chi-square band holds the PEM (smoothed by the Welch window's kernel, so narrow peaks are compared
   fairly), and the simulated band variance (0.1-30 Hz) against the PEM's with its interval.
-- nonlinear: Exudyn in nonlinear mode against the statistically linearised PEM at several roughness scale
+- nonlinear: the model in nonlinear mode against the statistically linearised PEM at several roughness scale
   factors (Gd multiplied) and speeds: rms ratios, predicted against simulated mean strut stroke shift,
   kurtosis, lift-off counts.
 
