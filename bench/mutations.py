@@ -408,6 +408,15 @@ MUTATIONS = (
              "        back = np.nonzero(u[moving[0]:] < 0.0)[0]", "        back = np.nonzero(u[moving[0]:] < -0.05)[0]",
              DROP, "drop test: the first compression ends at a stroke rate of -0.05 m/s, not 0",
              "test_oleo_drop_against_an_independent_integration"),
+    # --- validation (issue 24) ------------------------------------------------------------------------------
+    Mutation("engine-agreement-rtol", "mbs/studies/validation.py", "AGREEMENT_RTOL = 1e-3", "AGREEMENT_RTOL = 1e-2",
+             ("tests/test_study_validation.py",), "validate: engine agreement to 1 % instead of SPEC 12's 0.1 %",
+             "test_engine_agreement_on_a_record_and_its_failures"),
+    Mutation("smoothing-skips-edge-bins", "mbs/spectra.py",
+             "rows = np.flatnonzero(welch.freq - offsets[-1] <= freq_ref[-1])",
+             "rows = np.flatnonzero(welch.freq + offsets[-1] <= freq_ref[-1])", ("tests/test_spectra.py",),
+             "smooth_reference: Welch bins whose kernel reaches past the reference grid's end left at 0",
+             "test_smoothing_is_the_direct_convolution_for_every_reference_at_once"),
 )
 
 
