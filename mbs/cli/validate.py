@@ -18,7 +18,7 @@ def register(sub):
                                    "statistically linearised PEM over roughness scales and speeds.")
     p.add_argument("--quick", action="store_true",
                    help="reduced set: 100 km/h, asphalt and cement, isotropic, one seed, 130 s records, Exudyn "
-                        "agreement over 30 s (the report lists what only the full validation checks)")
+                        "agreement over 20 s (the report lists what only the full validation checks)")
     add_workers(p, min(2, os.cpu_count() or 1))
     # the literal is mbs.studies.validation.CHECKED (tested): the parser is built without the study
     add_engine(p, "fast+exudyn", extra=("fast+exudyn",),
