@@ -7,6 +7,8 @@ from psd_reference.plots import finish_grid, response_grid
 
 from ..studies.validation import COMPARE_BAND_HZ, percent_text
 
+_ENGINE_LABEL = {"exudyn": "Exudyn, linear mode (Welch)", "fast": "fast engine, linear mode (Welch)"}
+
 
 def plot_linear_check(res: dict):
     """Welch PSDs of the linear runs (either engine) with their 95 % band over the window-smoothed PEM, per response."""
@@ -18,7 +20,7 @@ def plot_linear_check(res: dict):
         s = sp[k]
         r = res["responses"][k]
         ax.fill_between(f[sel], s["lower"][sel], s["upper"][sel], color="C0", alpha=0.25, label="95 % band")
-        ax.loglog(f[sel], s["psd"][sel], color="C0", lw=0.8, label=f"{res.get('engine', 'exudyn')} linear (Welch)")
+        ax.loglog(f[sel], s["psd"][sel], color="C0", lw=0.8, label=_ENGINE_LABEL[res.get("engine", "exudyn")])
         ax.loglog(f[sel], s["pem"][sel], color="k", lw=1.2, label="PEM (window-smoothed)")
         ax.set_title(f"{k}: {percent_text(r['fraction_in_band'])} in band, var. ratio {r['variance_ratio']:.3f}")
     panels[0][0].legend(fontsize=8)
