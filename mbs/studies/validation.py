@@ -35,12 +35,12 @@ import scipy  # submodules load on first use (scipy's lazy loading): the CLI sta
 
 from profiles.errors import InputError
 from profiles.estimation import chi2_band
-from profiles.psd_models import ScaledPSD, get_preset
+from profiles.psd_models import DEFAULT_PRESET, PAPER_PRESETS, ScaledPSD, get_preset
 from profiles.synthesis import DEFAULT_BAND
 from psd_reference.aircraft import DEFAULT_AIRCRAFT, KMH, load_aircraft
 from psd_reference.laws import LINEAR, NONLINEAR
 from psd_reference.linear_model import MAIN_RESPONSES, response_key
-from psd_reference.pem import DEFAULT_BAND_HZ, band_variance, pem_response
+from psd_reference.pem import DEFAULT_BAND_HZ, REFERENCE_SPEED_KMH, band_variance, pem_response
 from psd_reference.statlin import statistical_linearisation
 
 from ..spectra import (
@@ -67,7 +67,7 @@ AGREEMENT_RTOL = 1e-3
 AGREEMENT_FLOOR = 1e-9
 STROKES = ("stroke_n", "stroke_r", "stroke_l")
 
-PAVEMENTS = ("asphalt-china", "cement-china")
+PAVEMENTS = PAPER_PRESETS
 SPEEDS_KMH = (50.0, 100.0, 200.0)
 COHERENCES = ("isotropic", "full", "independent")
 SCALES = (0.25, 0.5, 1.0, 2.0, 4.0)
@@ -82,7 +82,7 @@ class Plan:
     linear_duration_s: float
     nonlinear_duration_s: float
     seeds: tuple
-    nonlinear_pavement: str = "asphalt-china"
+    nonlinear_pavement: str = DEFAULT_PRESET
     #: one of PLAN_ENGINES (SPEC section 12): CHECKED, "exudyn" or "fast"
     engine: str = CHECKED
     #: scenario duration [s] (the 10 s lead-in included) of the Exudyn agreement runs (engine CHECKED)
@@ -106,8 +106,8 @@ class Plan:
 FULL_PLAN = Plan(linear=tuple((p, v, c) for p in PAVEMENTS for v in SPEEDS_KMH for c in COHERENCES),
                  nonlinear=tuple((s, v) for v in SPEEDS_KMH for s in SCALES),
                  linear_duration_s=310.0, nonlinear_duration_s=310.0, seeds=(1, 2), agreement_duration_s=70.0)
-QUICK_PLAN = Plan(linear=(("asphalt-china", 100.0, "isotropic"), ("cement-china", 100.0, "isotropic")),
-                  nonlinear=tuple((s, 100.0) for s in SCALES),
+QUICK_PLAN = Plan(linear=tuple((p, REFERENCE_SPEED_KMH, "isotropic") for p in PAPER_PRESETS),
+                  nonlinear=tuple((s, REFERENCE_SPEED_KMH) for s in SCALES),
                   linear_duration_s=130.0, nonlinear_duration_s=130.0, seeds=(1,), agreement_duration_s=20.0)
 
 
@@ -208,7 +208,7 @@ def linear_condition(pavement: str, speed_kmh: float, coherence: str, duration: 
     return out
 
 
-def nonlinear_condition(scale: float, speed_kmh: float, duration: float, seeds, pavement: str = "asphalt-china",
+def nonlinear_condition(scale: float, speed_kmh: float, duration: float, seeds, pavement: str = DEFAULT_PRESET,
                         aircraft: str = DEFAULT_AIRCRAFT, engine: str = "exudyn", agreement_s: float | None = None) -> dict:
     """Nonlinear records (``engine``) vs the statistically linearised PEM at one roughness scale and speed
     (``agreement_s``: as :func:`linear_condition`)."""
@@ -312,7 +312,7 @@ def engine_agreement(ac, scenario, excitation, record, mode: str, duration: floa
             "passed": bool(rel[worst] <= AGREEMENT_RTOL and same_events and prefix), "exudyn_wall_s": wall}
 
 
-def nonlinear_key(scale: float, speed_kmh: float, pavement: str = "asphalt-china") -> str:
+def nonlinear_key(scale: float, speed_kmh: float, pavement: str = DEFAULT_PRESET) -> str:
     return f"{pavement}/{speed_kmh:g}kmh/x{scale:g}"
 
 
@@ -358,12 +358,9 @@ def run_plan(plan: Plan, workers: int = 1, progress=None) -> dict:
     :func:`mbs.studies.runner.run_tasks` (results in plan order whatever the workers). Returns
     ``{"linear": {key: result}, "nonlinear": [result, ...], "agreement": {key: result}, "statements"}``.
     """
-    import multiprocessing as mp
-
-    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else None
-    if workers > 1 and ctx is not None:
-        _preload(plan)
-    done = run_tasks(_job, plan_jobs(plan), workers=workers, progress=progress, mp_context=ctx)
+    if workers > 1:
+        _preload(plan)  # the workers fork from this process
+    done = run_tasks(_job, plan_jobs(plan), workers=workers, progress=progress, mp_context="fork")
     by_key = {(kind, args[:3] if kind == "linear" else args[:2]): res for kind, args, res in done}
     linear = {condition_key(p, v, c): by_key[("linear", (p, v, c))] for p, v, c in plan.linear}
     nonlinear = [by_key[("nonlinear", (s, v))] for s, v in plan.nonlinear]
