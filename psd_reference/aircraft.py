@@ -172,7 +172,7 @@ class Aircraft:
         if self.touchdown is not None:
             object.__setattr__(self, "touchdown", _touchdown(self.touchdown, where))
 
-    def replace(self, **changes) -> "Aircraft":
+    def replace(self, **changes) -> Aircraft:
         """A copy with some parameters changed (validated again).
 
         ``mass_cases`` follows: a new Ms is the Ms of the (new) mass case, and a new mass case alone
@@ -187,6 +187,23 @@ class Aircraft:
                     raise ParameterError(f"{self.source}: missing field 'mass_cases.{case}'")
                 changes["Ms"] = self.mass_cases[case]
         return dataclasses.replace(self, **changes)
+
+    def at_mass_case(self, mass_case: str) -> Aircraft:
+        """The same aircraft file at another of its mass cases (equal to ``load_aircraft(file, mass_case)``).
+
+        How every study moves between mass cases (docs/ARCHITECTURE.md: an aircraft reaches a study as a
+        loaded Aircraft; a worker process gets the object itself, never a name to load again).
+
+        Raises
+        ------
+        ParameterError
+            An unknown mass case, or one the file does not give (the loader's wording).
+        """
+        if mass_case == self.mass_case:
+            return self
+        if mass_case not in MASS_CASES:
+            raise ParameterError(f"unknown mass case {mass_case!r}; valid: {', '.join(MASS_CASES)}")
+        return self.replace(mass_case=mass_case)
 
     # --- gear-ordered views (n, r, l) ---
     unsprung_masses = _per_gear("m", "Unsprung masses [kg].")
@@ -475,6 +492,23 @@ def load_aircraft(name_or_path: str | Path = DEFAULT_AIRCRAFT, mass_case: str = 
                     rolls=None if rolls is None else _rolls(rolls, where), tyre_law_tables=tyre_tables,
                     touchdown=None if touchdown is None else _touchdown(touchdown, where),
                     **values)
+
+
+def study_aircraft(aircraft) -> Aircraft:
+    """The aircraft a study was given, in the one convention of every study (docs/ARCHITECTURE.md): a loaded
+    :class:`Aircraft`, at any mass case of its file (the study moves it with :meth:`Aircraft.at_mass_case`;
+    a worker process gets the object in its task). None: the default built-in aircraft at taxi mass.
+
+    Raises
+    ------
+    TypeError
+        Anything else (a name or a path: load it first with :func:`load_aircraft`, which checks the file).
+    """
+    if aircraft is None:
+        return load_aircraft()
+    if not isinstance(aircraft, Aircraft):
+        raise TypeError(f"a study takes a loaded Aircraft (psd_reference.aircraft.load_aircraft), got {aircraft!r}")
+    return aircraft
 
 
 def _shape_keys(nonlinear: dict) -> tuple:

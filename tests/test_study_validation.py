@@ -35,6 +35,28 @@ DRAWS = 300
 NUMERIC = 0.005
 
 
+@pytest.fixture(scope="module")
+def made_runs():
+    """The runs of this module's studies, by their arguments: a run another test of the module has made
+    already is taken from here (the linear asphalt run is checked against the right PEM and a wrong one)."""
+    return {}
+
+
+@pytest.fixture
+def shared_runs(monkeypatch, made_runs):
+    """validation._simulate, each run made once per module (a RunResult is only read by the studies)."""
+    real = validation._simulate
+
+    def once(ac, model, speed, duration, seed, mode, coherence, engine="exudyn"):
+        key = (ac.name, ac.mass_case, repr(model), speed, duration, seed, mode, coherence, engine)
+        if key not in made_runs:
+            made_runs[key] = real(ac, model, speed, duration, seed, mode, coherence, engine)
+        return made_runs[key]
+
+    monkeypatch.setattr(validation, "_simulate", once)
+    return made_runs
+
+
 def _capture(monkeypatch):
     """The RunResults of the runs a study makes (validation._simulate wrapped, nothing else changed)."""
     runs = []
@@ -140,7 +162,7 @@ def _linear_checks(res, ref, pem_scale: float = 1.0) -> list:
 
 
 @pytest.mark.parametrize("pavement", ["asphalt-china", "cement-china"])
-def test_linear_mode_agrees_with_pem(pavement, monkeypatch):
+def test_linear_mode_agrees_with_pem(pavement, monkeypatch, shared_runs):
     """Linear Exudyn against the PEM on a random-phase profile, with bands derived for random phases
     (:func:`_random_phase_reference`): the variance ratio sim/PEM inside its interval (centre: the
     expected Welch band variance over the PEM's midpoint sum on the synthesis cells, which is the PEM's
@@ -164,8 +186,10 @@ def test_linear_mode_agrees_with_pem(pavement, monkeypatch):
         assert all(any(w.startswith(f"{k} variance ratio") for w in wrong) for k in MAIN_RESPONSES), (scale, wrong)
 
 
-def test_linear_check_detects_a_wrong_reference(monkeypatch):
-    """The same comparison fails when the PEM is computed for another speed (the check can fail)."""
+def test_linear_check_detects_a_wrong_reference(monkeypatch, shared_runs):
+    """The same comparison fails when the PEM is computed for another speed (the check can fail): on the
+    same run as test_linear_mode_agrees_with_pem[asphalt-china] (made once, shared_runs), where the right
+    PEM passes."""
     real = validation.pem_response
 
     def wrong_speed(ac, model, speed, *a, **kw):
@@ -299,6 +323,7 @@ def _fake_nonlinear(scale=1.0, speed_kmh=100.0, sim_factor=None):
 
 
 def test_mean_stroke_check_reproduces_the_linearisation_in_its_band_and_widens_it():
+    from psd_reference.aircraft import DEFAULT_AIRCRAFT, load_aircraft
     from psd_reference.statlin import mean_stroke
     res, lin = _fake_nonlinear()
     chk = validation.mean_stroke_check(res)
@@ -310,7 +335,7 @@ def test_mean_stroke_check_reproduces_the_linearisation_in_its_band_and_widens_i
         # convergence tolerance) and so its own mean stroke
         assert c["su_mps"]["pem"] == pytest.approx(lin.su[i], rel=1e-5)
         assert c["sx_m"]["pem"] == pytest.approx(lin.sx[i], rel=1e-5)
-        law = validation.load_aircraft(validation.DEFAULT_AIRCRAFT, "taxi").gear_law(g)
+        law = load_aircraft(DEFAULT_AIRCRAFT, "taxi").gear_law(g)
         assert mean_stroke(law, c["sx_m"]["pem"], c["su_mps"]["pem"]) == pytest.approx(lin.mu[i], rel=1e-4)
         # a wider band holds more stroke-rate variance, and the asymmetric damper then sinks the strut more
         assert c["su_mps"]["wide"] >= c["su_mps"]["pem"] and c["predicted_m"]["wide"] >= c["predicted_m"]["pem"]
@@ -394,7 +419,7 @@ def _x4_record():
     """The 130 s fast record at roughness x4, 100 km/h, seed 1 (the roughest quick condition: the nose tyre
     reaches zero force there) with its inputs."""
     from mbs import simulate
-    ac = validation.load_aircraft(validation.DEFAULT_AIRCRAFT, "taxi")
+    ac = load_aircraft(DEFAULT_AIRCRAFT, "taxi")
     model = validation.ScaledPSD(validation.get_preset("asphalt-china"), 4.0)
     sc, exc = validation._excitation(ac, model, 100.0 * validation.KMH, 130.0, 1, "isotropic")
     return ac, sc, exc, simulate.run(ac, sc, exc, mode="nonlinear", engine="fast")

@@ -37,7 +37,7 @@ from profiles.errors import InputError
 from profiles.estimation import chi2_band
 from profiles.psd_models import DEFAULT_PRESET, PAPER_PRESETS, ScaledPSD, get_preset
 from profiles.synthesis import DEFAULT_BAND
-from psd_reference.aircraft import DEFAULT_AIRCRAFT, KMH, load_aircraft
+from psd_reference.aircraft import KMH, study_aircraft
 from psd_reference.laws import LINEAR, NONLINEAR
 from psd_reference.linear_model import MAIN_RESPONSES, response_key
 from psd_reference.pem import DEFAULT_BAND_HZ, REFERENCE_SPEED_KMH, band_variance, pem_response
@@ -160,7 +160,7 @@ def ensemble_welch(records: list, fs: float) -> WelchEstimate:
 
 
 def linear_condition(pavement: str, speed_kmh: float, coherence: str, duration: float, seeds,
-                     aircraft: str = DEFAULT_AIRCRAFT, engine: str = "exudyn", agreement_s: float | None = None) -> dict:
+                     aircraft=None, engine: str = "exudyn", agreement_s: float | None = None) -> dict:
     """Linear-mode records (``engine``) vs PEM at one condition: per response fraction in band and variance check.
 
     Returns a JSON-ready dict with, per response of MAIN_RESPONSES, ``fraction_in_band``,
@@ -168,7 +168,7 @@ def linear_condition(pavement: str, speed_kmh: float, coherence: str, duration: 
     ``agreement_s`` [s] also ``agreement``, the first seed's record checked on Exudyn
     (:func:`engine_agreement`).
     """
-    ac = load_aircraft(aircraft, "taxi")
+    ac = study_aircraft(aircraft).at_mass_case("taxi")
     model = get_preset(pavement)
     speed = speed_kmh * KMH
     names = [response_key(k) for k in MAIN_RESPONSES]
@@ -209,10 +209,10 @@ def linear_condition(pavement: str, speed_kmh: float, coherence: str, duration: 
 
 
 def nonlinear_condition(scale: float, speed_kmh: float, duration: float, seeds, pavement: str = DEFAULT_PRESET,
-                        aircraft: str = DEFAULT_AIRCRAFT, engine: str = "exudyn", agreement_s: float | None = None) -> dict:
+                        aircraft=None, engine: str = "exudyn", agreement_s: float | None = None) -> dict:
     """Nonlinear records (``engine``) vs the statistically linearised PEM at one roughness scale and speed
     (``agreement_s``: as :func:`linear_condition`)."""
-    ac = load_aircraft(aircraft, "taxi")
+    ac = study_aircraft(aircraft).at_mass_case("taxi")
     model = ScaledPSD(get_preset(pavement), scale)
     speed = speed_kmh * KMH
     names = [response_key(k) for k in MAIN_RESPONSES]
@@ -327,15 +327,17 @@ def _job(job: tuple):
     return kind, args, res
 
 
-def plan_jobs(plan: Plan) -> list:
+def plan_jobs(plan: Plan, ac=None) -> list:
     """The tasks of a plan, one per condition, the longest first (so that two workers finish together): by
-    descending speed (the step halves at 200 km/h), linear before nonlinear."""
+    descending speed (the step halves at 200 km/h), linear before nonlinear. ``ac``: the Aircraft each job
+    carries (default the built-in one at its taxi mass)."""
+    ac = study_aircraft(ac).at_mass_case("taxi")
     eng = plan.record_engine
     agree = plan.agreement_duration_s if plan.checks_agreement else None
-    lin = [("linear", (p, v, c, plan.linear_duration_s, plan.seeds, DEFAULT_AIRCRAFT, eng, agree))
+    lin = [("linear", (p, v, c, plan.linear_duration_s, plan.seeds, ac, eng, agree))
            for p, v, c in plan.linear]
-    nonlin = [("nonlinear", (s, v, plan.nonlinear_duration_s, plan.seeds, plan.nonlinear_pavement, DEFAULT_AIRCRAFT,
-                             eng, agree)) for s, v in plan.nonlinear]
+    nonlin = [("nonlinear", (s, v, plan.nonlinear_duration_s, plan.seeds, plan.nonlinear_pavement, ac, eng, agree))
+              for s, v in plan.nonlinear]
     return sorted(lin + nonlin, key=lambda job: -job[1][1])
 
 
@@ -351,8 +353,11 @@ def _preload(plan: Plan) -> None:
         import exudyn  # noqa: F401
 
 
-def run_plan(plan: Plan, workers: int = 1, progress=None) -> dict:
+def run_plan(plan: Plan, workers: int = 1, progress=None, aircraft=None) -> dict:
     """Run every task of a plan (over ``workers`` processes); returns the JSON-ready results.
+
+    ``aircraft``: a loaded Aircraft (default the built-in B737-800), run at its file's taxi mass; each job
+    carries the object.
 
     ``progress`` is called with each finished task (a tqdm ``update``-style callable). Dispatch:
     :func:`mbs.studies.runner.run_tasks` (results in plan order whatever the workers). Returns
@@ -360,7 +365,8 @@ def run_plan(plan: Plan, workers: int = 1, progress=None) -> dict:
     """
     if workers > 1:
         _preload(plan)  # the workers fork from this process
-    done = run_tasks(_job, plan_jobs(plan), workers=workers, progress=progress, mp_context="fork")
+    ac = study_aircraft(aircraft).at_mass_case("taxi")
+    done = run_tasks(_job, plan_jobs(plan, ac), workers=workers, progress=progress, mp_context="fork")
     by_key = {(kind, args[:3] if kind == "linear" else args[:2]): res for kind, args, res in done}
     linear = {condition_key(p, v, c): by_key[("linear", (p, v, c))] for p, v, c in plan.linear}
     nonlinear = [by_key[("nonlinear", (s, v))] for s, v in plan.nonlinear]
@@ -386,7 +392,7 @@ def percent_text(fraction: float) -> str:
     return f"{math.floor(1000.0 * fraction + 1e-9) / 10.0:.1f} %"
 
 
-def mean_stroke_check(res: dict, aircraft: str = DEFAULT_AIRCRAFT, wide_band=MEAN_STROKE_WIDE_BAND_HZ,
+def mean_stroke_check(res: dict, aircraft=None, wide_band=MEAN_STROKE_WIDE_BAND_HZ,
                       df: float = MEAN_STROKE_DF_HZ) -> dict:
     """The mean strut stroke of SPEC section 7 with the strut statistics over wider bands (issue 13).
 
@@ -414,7 +420,7 @@ def mean_stroke_check(res: dict, aircraft: str = DEFAULT_AIRCRAFT, wide_band=MEA
     """
     from psd_reference.statlin import GEAR_NAMES, mean_stroke, strut_statistics
 
-    ac = load_aircraft(aircraft, "taxi")
+    ac = study_aircraft(aircraft).at_mass_case("taxi")
     model = ScaledPSD(get_preset(res["pavement"]), res["roughness_scale"])
     speed = res["speed_kmh"] * KMH
     K = [res["statlin"]["K_eq"][g] for g in GEAR_NAMES]
