@@ -124,21 +124,22 @@ def _excitation(ac, model, speed: float, duration: float, seed: int, coherence: 
 
 
 def _simulate(ac, model, speed: float, duration: float, seed: int, mode: str, coherence: str,
-              engine: str = "exudyn", inputs=None):
-    """One constant-speed run on a synthesised profile (``inputs``: its (scenario, excitation) of
-    :func:`_excitation`, when already built); returns the RunResult."""
+              engine: str = "exudyn"):
+    """One constant-speed run on a synthesised profile; returns the RunResult."""
     from .. import simulate
 
-    sc, exc = inputs or _excitation(ac, model, speed, duration, seed, coherence)
+    sc, exc = _excitation(ac, model, speed, duration, seed, coherence)
     return simulate.run(ac, sc, exc, mode=mode, engine=engine)
 
 
 def _record_and_agreement(ac, model, speed, duration, seed, mode, coherence, engine, agreement_s, key):
-    """One record (:func:`_simulate`) and, with ``agreement_s``, its :func:`engine_agreement`; (run, dict)."""
+    """One record (:func:`_simulate`) and, with ``agreement_s``, its :func:`engine_agreement` on the same
+    input (synthesised again: the synthesis is deterministic); returns (run, dict or None)."""
+    res = _simulate(ac, model, speed, duration, seed, mode, coherence, engine)
+    if not agreement_s:
+        return res, None
     inputs = _excitation(ac, model, speed, duration, seed, coherence)
-    res = _simulate(ac, model, speed, duration, seed, mode, coherence, engine, inputs=inputs)
-    agree = {**engine_agreement(ac, *inputs, res, mode, agreement_s, key), "seed": int(seed)} if agreement_s else None
-    return res, agree
+    return res, {**engine_agreement(ac, *inputs, res, mode, agreement_s, key), "seed": int(seed)}
 
 
 def _records(result, names):
