@@ -11,7 +11,7 @@ Subclasses: ``profiles.profile_io.ProfileFormatError`` and ``ProfileLengthError`
 ``mbs.studies.assess.AssessInputError``, ``mbs.cli.common.UsageError``.
 
 :func:`positive_number` is the one parse-and-check of a positive parameter given in Python. :func:`positive`,
-:func:`at_most` and :func:`choice` are the checks worded for a named option (``--duration must be positive
+:func:`at_most`, :func:`choice`, :func:`speed_kmh` and :func:`seed` are the checks worded for a named option (``--duration must be positive
 [s], got -1``): the command line (``mbs.cli.common``, raising its ``UsageError``) and the libraries that take
 the command line's inputs (``mbs.studies.run``) share them, so a check has one wording wherever it is made.
 """
@@ -70,3 +70,19 @@ def at_most(value, flag: str, limit: float, unit: str, why: str, error: type = I
     if value is not None and value > limit:
         raise error(f"{flag} {value:g} {unit} is above {limit:g} {unit} ({why})")
     return value
+
+
+def speed_kmh(value, flag: str, limit: float, error: type = InputError):
+    """Check a ground speed [km/h] (None passes): positive and at most ``limit``, the likely unit mistake named."""
+    positive(value, flag, "km/h", error=error)
+    if value is not None and value > limit:
+        raise error(f"{flag} {value:g} km/h is above {limit:g} km/h: give the ground speed in km/h")
+    return value
+
+
+def seed(value, flag: str = "--seed", error: type = InputError):
+    """Check a random seed (None passes): a whole number >= 0."""
+    if value is not None and value < 0:
+        raise error(f"{flag} must be >= 0, got {value}")
+    return value
+

@@ -51,6 +51,15 @@ CASES = [
     ({"duration": 1e6, "step": 1e-4}, ["--duration", "1000000", "--step", "0.0001"],
      re.compile(r"--duration 1e\+06 s at a 0\.1 ms step needs about [0-9.e+]+ GB of memory, above the limit of 8 GB; "
                 r"split the run into shorter ones")),
+    # the options run shares with other commands (declared in mbs.cli.options, checked by the same functions)
+    ({"speed": -5.0}, ["--speed", "-5"], "--speed must be positive [km/h], got -5"),
+    ({"speed": 900.0}, ["--speed", "900"], "--speed 900 km/h is above 500 km/h: give the ground speed in km/h"),
+    ({"seed": -1}, ["--seed", "-1"], "--seed must be >= 0, got -1"),
+    ({"pavement": "gravel"}, ["--pavement", "gravel"],
+     re.compile(r"unknown pavement preset 'gravel'; valid: asphalt-china, .*, iso-h, flat")),
+    ({"coherence": "partial"}, ["--coherence", "partial"],
+     re.compile(r"unknown coherence model 'partial'; valid: (isotropic|full|independent)(, [a-z]+)+")),
+    ({"engine": "abaqus"}, ["--engine", "abaqus"], "unknown engine 'abaqus'; valid: exudyn, fast"),
     # options of another mode
     ({"linear": True, "keep_gear_laws": True}, ["--linear", "--keep-gear-laws"],
      "--keep-gear-laws is about the nonlinear gear laws; --linear runs Table 2's linear gear"),

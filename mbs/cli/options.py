@@ -9,6 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from profiles import errors as checks
 from profiles.coherence import COHERENCE_KINDS
 from profiles.preprocess import spike_note
 from profiles.profile_io import MAX_GAP_M, UNITS_M, reading_options
@@ -16,7 +17,7 @@ from profiles.psd_models import DEFAULT_PRESET, preset_names
 from psd_reference.aircraft import DEFAULT_AIRCRAFT, MASS_CASES
 from psd_reference.pem import DEFAULT_BAND_HZ, DEFAULT_DF_HZ, MAX_SPEED_KMH, REFERENCE_SPEED_KMH, frequency_grid
 
-from .common import UsageError, choice, positive
+from .common import UsageError, choice
 from .output import check_out_folder
 
 __all__ = ["MAX_SPEED_KMH"]  # the bound of every --speed (psd_reference.pem), re-exported for the commands
@@ -83,9 +84,7 @@ def add_coherence(p, default: str | None = "isotropic") -> None:
 
 
 def _check_speed(value, flag="--speed"):
-    positive(value, flag, "km/h")
-    if value is not None and value > MAX_SPEED_KMH:
-        raise UsageError(f"{flag} {value:g} km/h is above {MAX_SPEED_KMH:g} km/h: give the ground speed in km/h")
+    checks.speed_kmh(value, flag, MAX_SPEED_KMH, error=UsageError)
 
 
 def add_speed(p, default: float | None = REFERENCE_SPEED_KMH, help_text: str | None = None) -> None:
@@ -108,10 +107,7 @@ def add_band(p) -> None:
 def add_seed(p, default: int | None, help_text: str) -> None:
     p.add_argument("--seed", type=int, default=default, help=help_text)
 
-    def check(a):
-        if a.seed is not None and a.seed < 0:
-            raise UsageError(f"--seed must be >= 0, got {a.seed}")
-    _register(p, check)
+    _register(p, lambda a: checks.seed(a.seed, error=UsageError))
 
 
 def add_workers(p, default: int) -> None:

@@ -63,6 +63,26 @@ def _at_most(value, flag, limit, unit, why):
     return checks.at_most(value, flag, limit, unit, why, error=RunInputError)
 
 
+def _check_shared(req) -> None:
+    """The options ``taxisim run`` shares with other commands (``mbs.cli.options`` declares them), checked
+    here too with the same functions and wording, so that a run built from Python is refused as the command
+    refuses it: ``--speed``, ``--seed``, ``--pavement``, ``--coherence``, ``--engine``."""
+    from profiles.coherence import COHERENCE_KINDS
+    from psd_reference.pem import MAX_SPEED_KMH
+
+    from ..simulate import ENGINES
+
+    checks.speed_kmh(req.speed, "--speed", MAX_SPEED_KMH, error=RunInputError)
+    checks.seed(req.seed, error=RunInputError)
+    if req.pavement is not None:
+        from profiles.psd_models import preset_names
+
+        checks.choice(req.pavement, (*preset_names(), FLAT), "pavement preset", error=RunInputError)
+    if req.coherence is not None:
+        checks.choice(req.coherence, COHERENCE_KINDS, "coherence model", error=RunInputError)
+    checks.choice(req.engine, ENGINES, "engine", error=RunInputError)
+
+
 @dataclass(frozen=True)
 class RunRequest:
     """The inputs of one run as given; None is the default. Field names are the ``taxisim run`` options'.
@@ -403,6 +423,7 @@ def prepare_run(request: RunRequest, say=None) -> PreparedRun:
     """
     say = say or (lambda text: None)
     req = request
+    _check_shared(req)
     refuse_conflicts(req)
     if req.step is not None:
         _positive(req.step, "--step", "s")
