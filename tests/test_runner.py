@@ -29,10 +29,15 @@ def draws(seed):
 
 
 def touch_then_maybe_fail(task):
-    """Marks its start and its end with files; task 0 fails at once, task 1 outlives the failure."""
+    """Marks its start and its end with files; task 0 fails as soon as task 1 runs (at most 30 s on), task 1
+    outlives the failure (waiting for task 1's start makes the test independent of how fast the pool starts
+    its second worker on a loaded machine)."""
     folder, i = Path(task[0]), task[1]
     (folder / f"started-{i}").touch()
     if i == 0:
+        t_end = time.monotonic() + 30.0
+        while not (folder / "started-1").exists() and time.monotonic() < t_end:
+            time.sleep(0.01)
         (folder / "failed-0").touch()
         raise RuntimeError("task 0 failed on purpose")
     if i == 1:  # still running when the failure is seen: it must be let finish
@@ -133,20 +138,25 @@ def test_workers_must_be_positive():
 
 
 # ------------------------------------------------------------------------- the studies on the runner
-def cheap_linear(pavement, speed_kmh, coherence, duration, seeds, aircraft, engine):
+def cheap_linear(pavement, speed_kmh, coherence, duration, seeds, aircraft, engine, agreement_s=None):
     return {"pavement": pavement, "speed_kmh": speed_kmh, "value": draws(int(speed_kmh) + sum(seeds)),
             "responses": {}}
 
 
-def cheap_nonlinear(scale, speed_kmh, duration, seeds, pavement, aircraft, engine):
+def cheap_nonlinear(scale, speed_kmh, duration, seeds, pavement, aircraft, engine, agreement_s=None):
     time.sleep(0.05 if scale == 0.25 else 0.0)  # the first condition finishes last
     return {"roughness_scale": scale, "speed_kmh": speed_kmh, "rms_ratio": {"CGA": 1.0 + 0.01 * scale}}
+
+
+def cheap_mean_stroke_check(res, aircraft=None):
+    return {"roughness_scale": res["roughness_scale"], "passed": True}
 
 
 def test_validation_plan_is_independent_of_workers(monkeypatch):
     """run_plan's forked workers inherit the stand-ins for the Exudyn conditions."""
     monkeypatch.setattr(validation, "linear_condition", cheap_linear)
     monkeypatch.setattr(validation, "nonlinear_condition", cheap_nonlinear)
+    monkeypatch.setattr(validation, "mean_stroke_check", cheap_mean_stroke_check)
     ticks = []
     one = validation.run_plan(validation.QUICK_PLAN, workers=1)
     two = validation.run_plan(validation.QUICK_PLAN, workers=2, progress=ticks.append)
