@@ -164,9 +164,11 @@ def check_options(*, speeds_kmh=DEFAULT_SPEEDS_KMH, takeoff: bool = False, landi
                   start_station_m: float | None = None, touchdown_station_m: float | None = None,
                   segment_m: float = DEFAULT_SEGMENT_M, highpass_m: float | None = DEFAULT_HIGHPASS_M,
                   contact_length_m: float | None = None, straightedge_mode: str = DEFAULT_STRAIGHTEDGE_MODE,
-                  straightedge_user=None, iri_limit_m_per_km: float | None = None) -> tuple:
+                  straightedge_user=None, iri_limit_m_per_km: float | None = None,
+                  engine: str | None = None) -> tuple:
     """Check an assessment's inputs that do not depend on the profile, once, with ``taxisim assess``'s
     wording; returns the runs (:func:`plan_runs`, stations still to be checked against the profile).
+    ``engine``: the replays' engine, checked when given (the command's ``--engine`` is checked by its option).
 
     :func:`assess` and :func:`mbs.studies.survey.assess_survey` call it first; the command calls it before
     it reads the profile, so that a bad option is refused before a file is read.
@@ -181,6 +183,11 @@ def check_options(*, speeds_kmh=DEFAULT_SPEEDS_KMH, takeoff: bool = False, landi
     """
     from ..excitation import MAX_CONTACT_LENGTH_M
 
+    if engine is not None:
+        from .. import simulate
+
+        if engine not in simulate.ENGINES:
+            raise AssessInputError(f"engine: expected one of {', '.join(simulate.ENGINES)}, got {engine!r}")
     runs = plan_runs(speeds_kmh, takeoff, landing, start_station_m, touchdown_station_m)
     try:
         segment = float(segment_m)
@@ -837,12 +844,10 @@ def assess(profile: Profile, *, segment_m: float = DEFAULT_SEGMENT_M, speeds_kmh
     say = progress or (lambda msg: None)
     aircraft = study_aircraft(aircraft)
     t_all = time.perf_counter()
-    if engine not in simulate.ENGINES:
-        raise AssessInputError(f"engine: expected one of {', '.join(simulate.ENGINES)}, got {engine!r}")
     check_options(speeds_kmh=speeds_kmh, takeoff=takeoff, landing=landing, start_station_m=start_station_m,
                   touchdown_station_m=touchdown_station_m, segment_m=segment_m, highpass_m=highpass_m,
                   contact_length_m=contact_length_m, straightedge_mode=straightedge_mode,
-                  straightedge_user=straightedge_user, iri_limit_m_per_km=iri_limit_m_per_km)
+                  straightedge_user=straightedge_user, iri_limit_m_per_km=iri_limit_m_per_km, engine=engine)
     bump_criteria = indices.resolve_bump_criteria(bump_criteria)
     chosen = resolve_criteria(criteria, CriteriaContext(straightedge_mode, bump_criteria, straightedge_user,
                                                         iri_limit_m_per_km))

@@ -211,17 +211,13 @@ def assess_survey(survey: Survey, *, segment_m: float = A.DEFAULT_SEGMENT_M, spe
     """
     from psd_reference.aircraft import study_aircraft
 
-    from .. import simulate
-
     say = progress or (lambda msg: None)
     aircraft = study_aircraft(aircraft)
     t_all = time.perf_counter()
-    if engine not in simulate.ENGINES:
-        raise A.AssessInputError(f"engine: expected one of {', '.join(simulate.ENGINES)}, got {engine!r}")
     A.check_options(speeds_kmh=speeds_kmh, takeoff=takeoff, landing=landing, start_station_m=start_station_m,
                     touchdown_station_m=touchdown_station_m, segment_m=segment_m, highpass_m=highpass_m,
                     contact_length_m=contact_length_m, straightedge_mode=straightedge_mode,
-                    straightedge_user=straightedge_user, iri_limit_m_per_km=iri_limit_m_per_km)
+                    straightedge_user=straightedge_user, iri_limit_m_per_km=iri_limit_m_per_km, engine=engine)
     checks.positive(pair_tolerance_m, "--pair-tolerance", "m", error=A.AssessInputError)
     bump_criteria = indices.resolve_bump_criteria(bump_criteria)
     chosen = resolve_criteria(criteria, CriteriaContext(straightedge_mode, bump_criteria, straightedge_user,
