@@ -579,6 +579,9 @@ def calibration_aircraft(ac: Aircraft) -> Aircraft:
 def _field_label(key: str) -> str:
     if key == "Ms":
         return "[mass_cases] taxi"
+    if key.startswith("calibration_inputs."):  # a law's calibration input of one gear (oleo: [strut_limits])
+        _, gear, name = key.split(".", 2)
+        return f"[calibration_inputs.{gear}] {name}"
     return f"[{_LINEAR_FIELDS[key]}] {key}" if key in _LINEAR_FIELDS else f"[nonlinear] {key}"
 
 
@@ -644,6 +647,17 @@ def check_file_laws(cal_ac: Aircraft, laws, condition: dict, shape: dict) -> tup
         rel = _relative(declared, implied)
         if rel > CALIBRATION_RTOL:
             mismatch[key] = (declared, implied, rel)
+    # the values of the file a law was calibrated from beyond [strut] (the oleo law: [strut_limits]), against
+    # what the law itself has of them: an edit after the calibration leaves the law stale
+    for gear, law, preload in zip(("nose", "main", "main"), laws, static_strut_loads(cal_ac)):
+        implied = law.calibration_input_values(float(preload))
+        if not implied:
+            continue
+        declared = type(law).calibration_inputs(cal_ac, gear)
+        for name, value in implied.items():
+            rel = _relative(float(declared[name]), float(value))
+            if rel > CALIBRATION_RTOL:
+                mismatch[f"calibration_inputs.{gear}.{name}"] = (float(declared[name]), float(value), rel)
     return mismatch, linearised
 
 

@@ -281,3 +281,28 @@ def test_both_engines_run_the_oleo_law_and_agree(ac, runs, printed):
             s = static_stroke(p, W) + run.series[f"stroke_{g}"]
             np.testing.assert_allclose(run.series[f"strut_force_{g}"],
                                        spec_force(s, run.series[f"stroke_vel_{g}"], p), rtol=1e-10, atol=1e-3)
+
+
+def test_strut_limits_edited_after_the_calibration_make_the_laws_stale(tmp_path):
+    """The oleo law takes its static stroke and stroke from [strut_limits] (SPEC section 17). Its [strut]
+    linearisation does not see them, so an edit of [strut_limits] after the calibration is seen by comparing
+    the law's own static stroke from full extension (at the taxi static strut load) and S minus it with the
+    file's extension and compression: the nose extension 0.175 -> 0.15 m is named, the compression (0.075 m,
+    which S - 0.175 still is) is not, the laws are recalibrated, and with keep_file_laws the warning names it."""
+    from psd_reference.statlin import resolve_gear_laws
+
+    text = OLEO_FILE.read_text()
+    old = "[strut_limits.nose]\ncompression = 0.075   # to fully compressed (0.30 x 0.25 m)\nextension = 0.175"
+    assert old in text
+    path = tmp_path / "edited-oleo.toml"
+    path.write_text(text.replace(old, old.replace("extension = 0.175", "extension = 0.15"), 1))
+    assert resolve_gear_laws(load_aircraft(OLEO_FILE)).source == "file"  # the shipped file is consistent
+    res = resolve_gear_laws(load_aircraft(path))
+    assert res.source == "recalibrated"
+    assert set(res.mismatch) == {"calibration_inputs.nose.extension_m"}
+    declared, implied, rel = res.mismatch["calibration_inputs.nose.extension_m"]
+    assert declared == 0.15 and implied == pytest.approx(0.175, rel=1e-12) and rel == pytest.approx(0.025 / 0.175)
+    assert "[calibration_inputs.nose] extension_m 0.175 -> 0.15" in res.note
+    assert res.laws[0].S == pytest.approx(0.225)  # recalibrated from the edited limits: 0.15 + 0.075 m
+    kept = resolve_gear_laws(load_aircraft(path), keep_file_laws=True)
+    assert kept.source == "file (kept, stale)" and "calibration_inputs.nose.extension_m" in kept.note

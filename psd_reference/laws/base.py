@@ -253,6 +253,13 @@ class StrutLaw(Law):
         law: its stroke from [strut_limits])."""
         return {}
 
+    def calibration_input_values(self, preload: float) -> dict:
+        """What this law itself implies of :meth:`calibration_inputs` at the static strut load ``preload``
+        [N] (the same keys): the file-law check compares them with the aircraft file's values, so that an edit
+        of those values after a calibration is seen (default: none; the oleo law: its static stroke and the
+        stroke left to full compression)."""
+        return {}
+
     @classmethod
     def initial(cls, K: float, C: float, shape: dict):
         """A law of the given shape with roughly stiffness K [N/m] and damping C [N s/m] (calibration start)."""

@@ -213,6 +213,12 @@ class OleoStrut(StrutLaw):
         lim = ac.strut_limits[key]
         return {"extension_m": float(lim["extension"]), "compression_m": float(lim["compression"])}
 
+    def calibration_input_values(self, preload: float) -> dict:
+        """``extension_m`` (the static stroke from full extension under ``preload``) and ``compression_m``
+        (S minus it): what :meth:`calibration_inputs` reads from ``[strut_limits]``, as this law has them."""
+        s_w = self.static_stroke_from_extension(preload)
+        return {"extension_m": s_w, "compression_m": self.S - s_w}
+
     @classmethod
     def from_static(cls, W: float, V_st: float, Cc: float, shape: dict):
         """The law whose gas is at pressure ``shape["p_static_pa"]`` and volume V_st [m^3] at the static
